@@ -1,0 +1,58 @@
+"""Gauss-Newton (eq. 7): exact on a line, contraction κd on a circle."""
+
+import numpy as np
+import pytest
+
+from vf_envs.phase import make_updater
+
+from .conftest import circle_s
+
+
+def test_exact_in_one_step_on_a_line(line):
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        x = np.array([rng.uniform(0.05, 0.45), rng.normal(0, 0.05), rng.normal(0, 0.05)])
+        upd = make_updater("gn")
+        upd.reset(line, rng.uniform(0.0, line.length))
+        st = upd.update(x, np.zeros(3))
+        assert st.s == pytest.approx(x[0], abs=1e-12)
+
+
+@pytest.mark.parametrize("rho", [0.02, 0.05, 0.08, 0.12, 0.15, 0.19])
+def test_contracts_by_kappa_d_on_a_circle(circle, rho):
+    """Error ratio of one step = κ d, d = r - ρ the offset towards the centre."""
+    r, angle = 0.1, 0.9
+    x = rho * np.array([np.cos(angle), np.sin(angle), 0.0])
+    s_star = circle.closest(x).s
+    # The fitted circle is off by microns; near the centre that moves s* by ~1e-5 m.
+    assert s_star == pytest.approx(circle_s(angle), abs=1e-4)
+    delta = 2e-4
+    upd = make_updater("gn")
+    upd.reset(circle, s_star + delta)
+    st = upd.update(x, np.zeros(3))
+    ratio = (st.s - s_star) / delta
+    kappa_d = (r - rho) / r
+    assert ratio == pytest.approx(kappa_d, abs=0.01)
+
+
+def test_diverges_beyond_two_radii_on_the_far_side(circle):
+    """|κd| > 1 outside 2r: the error grows (GN is kept faithful, no line search)."""
+    angle = 0.9
+    x = 0.25 * np.array([np.cos(angle), np.sin(angle), 0.0])
+    s_star = circle.closest(x).s
+    upd = make_updater("gn")
+    upd.reset(circle, s_star + 1e-3)
+    errs = [abs(upd.update(x, np.zeros(3)).s - s_star) for _ in range(5)]
+    assert errs[0] > 1e-3 and all(b > a for a, b in zip(errs, errs[1:]))
+
+
+def test_rates_are_backward_differences(circle):
+    upd = make_updater("gn", dt=0.002)
+    s0 = circle_s(0.2)
+    upd.reset(circle, s0)
+    x = 0.09 * np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    a = upd.update(x, np.zeros(3))
+    b = upd.update(x, np.zeros(3))
+    assert a.sdot == pytest.approx((a.s - s0) / 0.002, rel=1e-12)
+    assert b.sdot == pytest.approx((b.s - a.s) / 0.002, rel=1e-12)
+    assert b.sddot == pytest.approx((b.sdot - a.sdot) / 0.002, rel=1e-9)

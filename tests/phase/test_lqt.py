@@ -1,0 +1,144 @@
+"""Minimum-jerk LQT (eqs. 12-16): solvers agree, presets, Fig. 3 and the EDS pass."""
+
+import numpy as np
+import pytest
+
+from vf_envs.curves import library
+from vf_envs.errors import VFError
+from vf_envs.phase import PRESETS, make_updater, replay
+from vf_envs.phase.lqt import discrete_system
+
+
+@pytest.mark.parametrize("input_matrix", ["exact", "paper"])
+@pytest.mark.parametrize("horizon", [5, 25, 50])
+def test_riccati_and_batch_steps_agree(monitor, input_matrix, horizon):
+    opts = dict(horizon=horizon, input_matrix=input_matrix)
+    ric = make_updater("lqt", solver="riccati", **opts)
+    bat = make_updater("lqt", solver="batch", **opts)
+    rng = np.random.default_rng(horizon)
+    for upd in (ric, bat):
+        upd.reset(monitor, 0.3)
+    for k in range(15):
+        s = 0.3 + 0.0007 * k
+        x = monitor.position(s) + rng.normal(0, 0.01, 3)
+        xd = monitor.d1(s) * 0.07 + rng.normal(0, 0.02, 3)
+        a, b = ric.update(x, xd), bat.update(x, xd)
+        assert np.abs(a.as_array() - b.as_array()).max() < 1e-9
+        assert np.abs(ric.controls - bat.controls).max() < 1e-9 * max(1.0, np.abs(bat.controls).max())
+        assert ric.diagnostics.iterations == bat.diagnostics.iterations
+        assert ric.diagnostics.cost == pytest.approx(bat.diagnostics.cost, rel=1e-9)
+
+
+def test_discrete_system_matrices():
+    a, b = discrete_system(0.01, "exact")
+    assert np.allclose(a, [[1, 0.01, 5e-5], [0, 1, 0.01], [0, 0, 1]])
+    assert np.allclose(b, [0.01**3 / 6, 5e-5, 0.01])
+    _, bp = discrete_system(0.01, "paper")
+    assert np.array_equal(bp, [0.0, 0.0, 0.01])
+
+
+def test_presets_carry_the_paper_weights():
+    tf = make_updater("lqt").config
+    assert tf.position_weight == (400.0,) * 3 and tf.velocity_weight == (0.14,) * 3
+    assert (tf.acceleration_weight, tf.control_weight) == (0.01, 1e-5)
+    cr = make_updater("lqt", preset="center_reaching").config
+    assert cr.position_weight == (47.8,) * 3 and cr.velocity_weight == (0.02,) * 3
+    assert PRESETS["center_reaching"]["control_weight"] == 1e-5
+    override = make_updater("lqt", preset="center_reaching", velocity_weight=2.0).config
+    assert override.velocity_weight == (2.0,) * 3 and override.position_weight == (47.8,) * 3
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"horizon": 2},
+        {"horizon": 10.5},
+        {"max_iterations": 0},
+        {"tolerance": 0.0},
+        {"control_weight": 0.0},
+        {"control_weight": -1e-5},
+        {"position_weight": -1.0},
+        {"velocity_weight": (1.0, -1.0, 1.0)},
+        {"acceleration_weight": -0.01},
+        {"preset": "dancing"},
+        {"preset": None},
+        {"solver": "cholesky"},
+        {"input_matrix": "zoh"},
+    ],
+)
+def test_bad_lqt_config(options):
+    with pytest.raises(VFError):
+        make_updater("lqt", **options)
+
+
+def _reach(line, velocity_weight):
+    """Closed-loop LQT reaching (Fig. 3): the EE waits at s = 0.3 m, s starts at 0."""
+    upd = make_updater("lqt", preset="center_reaching", velocity_weight=velocity_weight)
+    n = 300
+    x = np.tile(line.position(0.3), (n, 1))
+    return replay(upd, line, x, np.zeros((n, 3)), s0=0.0)
+
+
+def test_reaching_is_bell_shaped_for_large_velocity_weight(line):
+    r = _reach(line, 2.0)
+    sd = r.sdot
+    peak = int(np.argmax(sd))
+    assert sd.min() >= -1e-6 * sd.max()  # no reversal
+    assert np.all(np.diff(sd[: peak + 1]) >= -1e-9) and np.all(np.diff(sd[peak:]) <= 1e-9)  # unimodal
+    assert 0 < peak < len(sd) - 1
+    assert abs(r.s[-1] - 0.3) < 1e-4
+
+
+def test_reaching_reverses_for_small_velocity_weight(line):
+    r = _reach(line, 0.02)
+    assert r.sdot.min() < -0.02 * r.sdot.max()  # the corrective movement of Fig. 3
+    assert r.s.max() > 0.3 + 1e-3
+    assert abs(r.s[-1] - 0.3) < 1e-4
+
+
+def test_warm_start_shifts_the_controls(circle):
+    upd = make_updater("lqt", max_iterations=1)
+    upd.reset(circle, 0.1)
+    upd.update(circle.position(0.15), np.zeros(3))
+    u = upd.controls
+    assert u[-1] == u[-2]  # last control repeated after the shift
+    assert np.all(upd.controls == u)  # controls returns a copy
+
+
+def test_propagate_holds_the_jerk(line):
+    upd = make_updater("lqt")
+    upd.reset(line, 0.1)
+    upd.update(line.position(0.2), np.zeros(3))
+    st, jerk = upd.state, None
+    p1, p2 = upd.propagate(0.004), upd.propagate(0.008)
+    # With the jerk held, s̈ is linear in τ.
+    jerk = (p1.sddot - st.sddot) / 0.004
+    assert p2.sddot - st.sddot == pytest.approx(2 * 0.004 * jerk, rel=1e-9)
+    tau = 0.008
+    assert p2.s == pytest.approx(st.s + st.sdot * tau + st.sddot * tau**2 / 2 + jerk * tau**3 / 6, rel=1e-12)
+
+
+def _chord_pass_peak(name: str, eps: float, **options) -> float:
+    """Peak |ṡ| while the EE crosses a r = 0.1 m circle on a chord ε from its centre."""
+    circle = library.circle(radius=0.1)
+    upd = make_updater(name, **options)
+    v, n = 0.05, int(3.2 / upd.dt)
+    t = np.arange(n) * upd.dt
+    xs = np.c_[-0.08 + v * t, np.full(n, eps), np.zeros(n)]
+    xd = np.tile([v, 0.0, 0.0], (n, 1))
+    r = replay(upd, circle, xs, xd, s0=circle.closest(xs[0]).s)
+    return float(np.abs(r.sdot).max())
+
+
+EPSILONS = (0.004, 0.002, 0.001, 0.0005)
+
+
+def test_near_centre_pass_gn_peak_grows_as_the_offset_shrinks():
+    peaks = [_chord_pass_peak("gn", eps) for eps in EPSILONS]
+    assert all(b > a for a, b in zip(peaks, peaks[1:])), peaks
+    assert peaks[-1] > 2.0 * peaks[0]
+
+
+def test_near_centre_pass_lqt_peak_stays_bounded():
+    peaks = [_chord_pass_peak("lqt", eps, preset="center_reaching") for eps in EPSILONS]
+    assert max(peaks) / min(peaks) < 1.5, peaks

@@ -1,0 +1,285 @@
+"""Named curves: the two task curves of the paper and shapes for testing.
+
+Each function samples its analytic shape densely (chord sag < 1 µm), then
+builds the :class:`~vf_envs.curves.Curve` exactly as a demonstration would be
+(spatial sampling + basis fit), so library curves carry the same small fit
+errors as real ones. Positions are in the robot base frame [m]; a planar
+shape lies in the plane spanned by the two axes named in ``plane``. The
+lengths and curvature ranges quoted below are those of the fitted curves at
+the default arguments (checked by the test suite).
+
+============== ========= ====================== ============================
+name           length    curvature κ [1/m]      use
+============== ========= ====================== ============================
+arc            0.310 m   10.0 (constant)        center reaching (IV-B)
+monitor_path   3.500 m   0 - 31                 target following (IV-C)
+circle         0.625 m   10.0                   analytic checks, EDS tests
+ellipse        0.965 m   2.5 - 20.0             analytic curvature checks
+figure_eight   1.215 m   0 - 24                 self-crossing (ambiguity)
+helix          0.945 m   19.8 (constant)        3-D curve with torsion
+corner_path    0.600 m   0 - ~350 at corners    sharp corners, fit smoothing
+============== ========= ====================== ============================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from vf_envs._validation import choice, finite_float, integer, positive_float, vector3
+from vf_envs.curves.curve import Curve
+from vf_envs.errors import VFError
+
+__all__ = [
+    "CURVES",
+    "arc",
+    "circle",
+    "corner_path",
+    "ellipse",
+    "figure_eight",
+    "helix",
+    "make_curve",
+    "monitor_path",
+]
+
+_PLANES = {"xy": (0, 1), "yz": (1, 2), "xz": (0, 2)}
+
+#: Dense analytic samples per metre before spatial sampling (0.25 mm steps).
+_DENSITY = 4000
+
+
+def _embed(uv: np.ndarray, center: Any, plane: str) -> np.ndarray:
+    plane = choice("plane", plane, tuple(_PLANES))
+    c = vector3("center", center)
+    out = np.tile(c, (uv.shape[0], 1))
+    i, j = _PLANES[plane]
+    out[:, i] += uv[:, 0]
+    out[:, j] += uv[:, 1]
+    return out
+
+
+def _dense(param: Callable[[np.ndarray], np.ndarray], t0: float, t1: float, approx_length: float) -> np.ndarray:
+    n = max(200, int(np.ceil(approx_length * _DENSITY)))
+    return param(np.linspace(t0, t1, n + 1))
+
+
+def arc(
+    radius: float = 0.10,
+    angle: float = np.pi,
+    center: Any = (0.50, 0.0, 0.30),
+    plane: str = "xy",
+    spacing: float = 0.005,
+) -> Curve:
+    """Circular arc for the center-reaching task (paper IV-B, Fig. 5a).
+
+    The arc bulges along +x of its plane (angles -angle/2 .. angle/2 around
+    ``center``); every point shares the osculating centre ``center``, which
+    is therefore an exact Euclidean distance singularity (eq. 11).
+    Default: r = 0.10 m, 180°, L = 0.310 m (SS drops the last 4 mm), κ = 10 1/m.
+    """
+    radius = positive_float("radius", radius)
+    angle = positive_float("angle", angle)
+    if angle >= 2 * np.pi:
+        raise VFError(f"angle must be < 2π for an arc, got {angle}")
+    pts = _dense(lambda t: np.c_[radius * np.cos(t), radius * np.sin(t)], -angle / 2, angle / 2, radius * angle)
+    return Curve.from_points(_embed(pts, center, plane), spacing)
+
+
+def circle(
+    radius: float = 0.10,
+    center: Any = (0.0, 0.0, 0.0),
+    plane: str = "xy",
+    start_angle: float = -np.pi / 2,
+    spacing: float = 0.005,
+) -> Curve:
+    """Full circle, starting and ending at ``start_angle`` (counter-clockwise).
+
+    The phase is not periodic: s = 0 and s = L meet at the seam. Default
+    r = 0.10 m, L = 0.625 m, κ = 10 1/m; the centre is an EDS.
+    """
+    radius = positive_float("radius", radius)
+    a0 = finite_float("start_angle", start_angle)
+    pts = _dense(lambda t: np.c_[radius * np.cos(t), radius * np.sin(t)], a0, a0 + 2 * np.pi, 2 * np.pi * radius)
+    return Curve.from_points(_embed(pts, center, plane), spacing)
+
+
+def ellipse(
+    a: float = 0.20,
+    b: float = 0.10,
+    center: Any = (0.0, 0.0, 0.0),
+    plane: str = "xy",
+    spacing: float = 0.005,
+) -> Curve:
+    """Full ellipse (a cos t, b sin t), t from -π/2, counter-clockwise.
+
+    Closed-form curvature κ(t) = ab / (a² sin²t + b² cos²t)^{3/2}: from b/a² =
+    2.5 to a/b² = 20 1/m at the defaults; L = 0.965 m.
+    """
+    a = positive_float("a", a)
+    b = positive_float("b", b)
+    perimeter = np.pi * (3 * (a + b) - np.sqrt((3 * a + b) * (a + 3 * b)))
+    pts = _dense(lambda t: np.c_[a * np.cos(t), b * np.sin(t)], -np.pi / 2, 1.5 * np.pi, perimeter)
+    return Curve.from_points(_embed(pts, center, plane), spacing)
+
+
+def figure_eight(
+    size: float = 0.20,
+    center: Any = (0.0, 0.0, 0.0),
+    plane: str = "xy",
+    spacing: float = 0.005,
+) -> Curve:
+    """Lemniscate of Gerono (size sin t, size sin t cos t), t ∈ [0, 2π].
+
+    It crosses itself at ``center``, where the nearest point is ambiguous
+    between two branches. L = 1.215 m at size 0.2 m.
+    """
+    size = positive_float("size", size)
+    pts = _dense(lambda t: np.c_[size * np.sin(t), size * np.sin(t) * np.cos(t)], 0.0, 2 * np.pi, 6.2 * size)
+    return Curve.from_points(_embed(pts, center, plane), spacing)
+
+
+def helix(
+    radius: float = 0.05,
+    pitch: float = 0.03,
+    turns: float = 3.0,
+    center: Any = (0.0, 0.0, 0.0),
+    spacing: float = 0.005,
+) -> Curve:
+    """Helix about the z axis through ``center``, starting at angle 0.
+
+    Closed forms with c = pitch/2π: κ = r/(r² + c²), τ = c/(r² + c²), and the
+    osculating centre lies on the normal (towards the axis) at 1/κ, i.e.
+    beyond the axis by c²/r. Default: κ = 19.8 1/m, τ = 1.9 1/m, L = 0.945 m.
+    """
+    radius = positive_float("radius", radius)
+    pitch = positive_float("pitch", pitch)
+    turns = positive_float("turns", turns)
+    c = pitch / (2 * np.pi)
+    cen = vector3("center", center)
+    t1 = 2 * np.pi * turns
+    pts = _dense(
+        lambda t: cen + np.c_[radius * np.cos(t), radius * np.sin(t), c * t],
+        0.0,
+        t1,
+        t1 * np.hypot(radius, c),
+    )
+    return Curve.from_points(pts, spacing)
+
+
+def corner_path(
+    step: float = 0.10,
+    n_steps: int = 3,
+    center: Any = (0.0, 0.0, 0.0),
+    plane: str = "xy",
+    spacing: float = 0.005,
+) -> Curve:
+    """Staircase polyline with 90° corners: ``n_steps`` × (right ``step``, up ``step``).
+
+    The basis fit rounds each corner (paper Sec. II, note after Remark 1:
+    the fit keeps μ and its Jacobian continuous); the rounding radius and the
+    curvature peak depend on the fit. Default: L = 0.600 m.
+    """
+    step = positive_float("step", step)
+    n_steps = integer("n_steps", n_steps, minimum=1)
+    corners = [(0.0, 0.0)]
+    for k in range(n_steps):
+        corners += [((k + 1) * step, k * step), ((k + 1) * step, (k + 1) * step)]
+    corners = np.asarray(corners)
+    return Curve.from_points(_embed(corners, center, plane), spacing)
+
+
+def _meander(length: float, width: float, height: float, rows: int, bumps: int) -> np.ndarray:
+    """Dense 2-D boustrophedon: straight passes with raised-cosine bumps."""
+    spacing_rows = height / rows  # row pitch; bumps use the remaining headroom
+    r_turn = spacing_rows / 2
+    straight = width - 2 * r_turn
+
+    def build(amp: float) -> np.ndarray:
+        pieces = []
+        x = np.linspace(0.0, straight, int(np.ceil(straight * _DENSITY)) + 1)
+        bump = amp * 0.5 * (1.0 - np.cos(2 * np.pi * bumps * x / straight))
+        theta = np.linspace(0.0, np.pi, int(np.ceil(np.pi * r_turn * _DENSITY)) + 1)
+        z0 = -height / 2 + spacing_rows / 2
+        for k in range(rows):
+            z = z0 + k * spacing_rows
+            if k % 2 == 0:
+                row = np.c_[-straight / 2 + x, z + bump]
+            else:
+                row = np.c_[straight / 2 - x, z + bump]
+            pieces.append(row if not pieces else row[1:])
+            if k < rows - 1:
+                side = 1.0 if k % 2 == 0 else -1.0
+                turn = np.c_[
+                    side * (straight / 2 + r_turn * np.sin(theta)),
+                    z + r_turn * (1.0 - np.cos(theta)),
+                ]
+                pieces.append(turn[1:])
+        pts = np.concatenate(pieces)
+        pts[:, 1] -= 0.5 * (pts[:, 1].max() + pts[:, 1].min())  # centre vertically
+        return pts
+
+    def excess(amp: float) -> float:
+        pts = build(amp)
+        return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))) - length
+
+    if excess(0.0) > 0.0:
+        raise VFError(f"length {length} m is shorter than the plain meander ({excess(0.0) + length:.3f} m)")
+    amp_max = spacing_rows * 0.95
+    if excess(amp_max) < 0.0:
+        raise VFError(f"length {length} m does not fit on a {width} x {height} m plane")
+    amp = brentq(excess, 0.0, amp_max, xtol=1e-14)
+    return build(amp)
+
+
+def monitor_path(
+    length: float = 3.5,
+    width: float = 0.6,
+    height: float = 0.4,
+    center: Any = (0.55, 0.0, 0.40),
+    plane: str = "yz",
+    rows: int = 5,
+    bumps: int = 3,
+    spacing: float = 0.005,
+) -> Curve:
+    """The target-following path (paper IV-C, Fig. 6): 3.5 m on a monitor plane.
+
+    A boustrophedon of ``rows`` horizontal passes across a ``width`` ×
+    ``height`` plane (vertical by default: y horizontal, z up, facing the
+    robot at x = 0.55 m), joined by semicircular turns of half the row pitch
+    (4 cm), each pass carrying ``bumps`` raised-cosine bumps whose amplitude is
+    solved so that the length is exactly ``length``. Neighbouring passes stay
+    ≥ 6 cm apart along the normal, so a user error of a few centimetres never
+    brings the EE nearer to another pass. At the defaults: L = 3.500 m, bump
+    amplitude 4.3 cm, κ from 0 (inflections) to about 31 1/m (bump crests and
+    turns, r ≈ 3.2-4 cm), turning both ways; the fit (quintic B-spline, 1 cm
+    knots) stays within 0.1 mm of the samples.
+    """
+    length = positive_float("length", length)
+    width = positive_float("width", width)
+    height = positive_float("height", height)
+    rows = integer("rows", rows, minimum=2)
+    bumps = integer("bumps", bumps, minimum=0)
+    pts = _meander(length, width, height, rows, bumps)
+    return Curve.from_points(_embed(pts, center, plane), spacing)
+
+
+#: Library curves by name, for configuration files and command lines.
+CURVES: dict[str, Callable[..., Curve]] = {
+    "arc": arc,
+    "monitor_path": monitor_path,
+    "circle": circle,
+    "ellipse": ellipse,
+    "figure_eight": figure_eight,
+    "helix": helix,
+    "corner_path": corner_path,
+}
+
+
+def make_curve(name: str, **kwargs: Any) -> Curve:
+    """Build a library curve by name; unknown names list the valid ones."""
+    if name not in CURVES:
+        raise VFError(f"unknown curve {name!r}; available: {', '.join(CURVES)}")
+    return CURVES[name](**kwargs)

@@ -1,0 +1,97 @@
+"""Spatial sampling (SS) of a recorded demonstration (paper Sec. II-A).
+
+The SS filter of Braglia et al. (paper ref. [13]) keeps the geometry of a
+demonstration and discards its timing: samples are emitted every ``spacing``
+metres of travel, so that the curvilinear coordinate of sample ``k`` is
+``s_k = k * spacing`` and the length is ``L = (M - 1) * spacing`` (eq. 1).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from vf_envs._validation import points_array, positive_float
+from vf_envs.errors import VFError
+
+__all__ = ["SpatialSamples", "spatial_sampling"]
+
+#: Relative tolerance on the polyline length when deciding whether a last
+#: sample fits: a polyline whose length is ``n * spacing`` up to rounding gets
+#: its ``n + 1``-th sample at the very end instead of losing it.
+LENGTH_RTOL = 1e-9
+
+
+class SpatialSamples(NamedTuple):
+    """Result of :func:`spatial_sampling`.
+
+    Attributes:
+        points: (M, 3) samples [m], each on the recorded polyline.
+        s: (M,) arc-length coordinates ``k * spacing`` [m].
+        times: (M,) times interpolated along the polyline [s], or ``None``
+            when no times were given.
+    """
+
+    points: np.ndarray
+    s: np.ndarray
+    times: np.ndarray | None
+
+
+def spatial_sampling(points: Any, spacing: float, times: Any = None) -> SpatialSamples:
+    """Sample a polyline exactly ``spacing`` apart along its length.
+
+    The recorded points are joined by straight segments; a sample is placed
+    wherever the distance travelled *along that polyline* (not the chord from
+    the previous sample) reaches the next multiple of ``spacing``. Recorded
+    points closer together than ``spacing`` are therefore skipped, repeated
+    points (a dwell) add nothing, and the result does not depend on the time
+    law of the demonstration. The remainder shorter than ``spacing`` at the
+    end of the polyline is dropped, so ``L = (M - 1) * spacing``.
+
+    Args:
+        points: (n, 3) or (n, 2) recorded positions [m]; 2-D is lifted to z = 0.
+        spacing: distance between consecutive samples Δ [m], > 0 and no longer
+            than the polyline.
+        times: optional (n,) non-decreasing time stamps [s] of ``points``.
+            Within a dwell the time of arrival is kept.
+
+    Returns:
+        The samples, their arc-length coordinates and their times.
+
+    Raises:
+        VFError: on NaN/inf, a shape other than (n, 2)/(n, 3), fewer than two
+            distinct points, a non-positive spacing or one longer than the
+            polyline, or bad ``times``.
+    """
+    pts = points_array(points)
+    spacing = positive_float("spacing", spacing)
+    t = None
+    if times is not None:
+        t = np.array(times, dtype=np.float64)
+        if t.shape != (pts.shape[0],):
+            raise VFError(f"times must have shape ({pts.shape[0]},), got {t.shape}")
+        if not np.isfinite(t).all():
+            raise VFError("times contains NaN or inf")
+        if (np.diff(t) < 0).any():
+            raise VFError("times must be non-decreasing")
+
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 0.0])  # drop exact repeats (dwells)
+    pts, seg = pts[keep], seg[seg > 0.0]
+    if pts.shape[0] < 2:
+        raise VFError("points must contain at least two distinct positions")
+    if t is not None:
+        t = t[keep]
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(cum[-1])
+    if spacing > total * (1.0 + LENGTH_RTOL):
+        raise VFError(f"spacing {spacing} m is longer than the polyline ({total:.6g} m)")
+
+    n_intervals = int(np.floor(total / spacing * (1.0 + LENGTH_RTOL)))
+    s = np.arange(n_intervals + 1, dtype=np.float64) * spacing
+    # The last sample may exceed the length by rounding only: put it at the end.
+    query = np.minimum(s, total)
+    samples = np.column_stack([np.interp(query, cum, pts[:, d]) for d in range(3)])
+    sample_times = None if t is None else np.interp(query, cum, t)
+    return SpatialSamples(samples, s, sample_times)

@@ -1,0 +1,15 @@
+"""The package's single exception root.
+
+Every check of user input in :mod:`vf_envs` raises :class:`VFError`, a
+:class:`ValueError` subclass, with a message that names the bad value and what
+is allowed, so that ``except ValueError`` keeps working for callers that do not
+know this package.
+"""
+
+from __future__ import annotations
+
+__all__ = ["VFError"]
+
+
+class VFError(ValueError):
+    """Invalid input or configuration given to a :mod:`vf_envs` object."""

@@ -1,0 +1,172 @@
+"""Compiled Gauss-Newton / Riccati solve of the LQT phase problem (internal).
+
+One call runs up to ``max_iter`` Gauss-Newton iterations of eqs. 14-16 on
+the control sequence ``u`` (in place), each solving the linearised problem
+by a backward Riccati recursion and a forward pass -- O(T_W) instead of the
+O(T_W³) of the condensed form (eq. 16). The numpy batch solver in
+:mod:`vf_envs.phase.lqt` is the reference it is tested against.
+
+Window: states z_0 (current, fixed) ... z_{T-1}, controls u_0 ... u_{T-2},
+z_{k+1} = A z_k + B u_k. Cost Σ_k f_kᵀ Q f_k + R Σ_k u_k², with
+f_k = [x - μ(s_k); ẋ - μ'(s_k) ṡ_k; s̈_k] and Q = diag(qp, qv, qa) (eq. 12).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from vf_envs.curves._kernels import eval_point
+
+__all__ = ["lqt_riccati_solve"]
+
+
+@nb.njit(cache=True, nogil=True)
+def _stage_terms(breaks, c0, c1, c2, z, x, xd, qp, qv, qa, ev, W, w):  # pragma: no cover
+    """Fill W = JᵀQJ (3x3), w = JᵀQf (3,) at state z; return fᵀQf."""
+    eval_point(breaks, c0, c1, c2, z[0], ev)
+    sd = z[1]
+    sdd = z[2]
+    w00 = 0.0
+    w01 = 0.0
+    w11 = 0.0
+    g0 = 0.0
+    g1 = 0.0
+    cost = qa * sdd * sdd
+    for d in range(3):
+        d1 = ev[1, d]
+        a = ev[2, d] * sd  # ∂(μ'ṡ)/∂s
+        e = x[d] - ev[0, d]
+        ev_ = xd[d] - d1 * sd
+        w00 += qp[d] * d1 * d1 + qv[d] * a * a
+        w01 += qv[d] * a * d1
+        w11 += qv[d] * d1 * d1
+        g0 -= qp[d] * d1 * e + qv[d] * a * ev_
+        g1 -= qv[d] * d1 * ev_
+        cost += qp[d] * e * e + qv[d] * ev_ * ev_
+    W[0, 0] = w00
+    W[0, 1] = w01
+    W[1, 0] = w01
+    W[1, 1] = w11
+    W[0, 2] = 0.0
+    W[2, 0] = 0.0
+    W[1, 2] = 0.0
+    W[2, 1] = 0.0
+    W[2, 2] = qa
+    w[0] = g0
+    w[1] = g1
+    w[2] = qa * sdd
+    return cost
+
+
+@nb.njit(cache=True, nogil=True)
+def lqt_riccati_solve(
+    breaks, c0, c1, c2, z0, u, x, xd, A, B, qp, qv, qa, r, max_iter, tol, Z, Ws, ws, K, kff
+):  # pragma: no cover - compiled
+    """Gauss-Newton iterations on ``u`` (modified in place).
+
+    Work arrays (preallocated by the caller, T = len(u) + 1): Z (T, 3),
+    Ws (T, 3, 3), ws (T, 3), K (T - 1, 3), kff (T - 1,).
+
+    Returns:
+        (iterations, ‖Δu‖ of the last iteration, converged, cost before it).
+    """
+    T = u.shape[0] + 1
+    ev = np.empty((3, 3))
+    P = np.empty((3, 3))
+    PA = np.empty((3, 3))
+    Pn = np.empty((3, 3))
+    p = np.empty(3)
+    pn = np.empty(3)
+    PB = np.empty(3)
+    Quz = np.empty(3)
+    dz = np.empty(3)
+    dz_next = np.empty(3)
+    du_norm = math.inf
+    cost = 0.0
+    it = 0
+    converged = False
+    while it < max_iter:
+        it += 1
+        # Roll out the linear dynamics (13) from the fixed current state.
+        for i in range(3):
+            Z[0, i] = z0[i]
+        for k in range(T - 1):
+            for i in range(3):
+                acc = B[i] * u[k]
+                for j in range(3):
+                    acc += A[i, j] * Z[k, j]
+                Z[k + 1, i] = acc
+        # Quadratic model of every stage (14).
+        cost = 0.0
+        for k in range(T):
+            cost += _stage_terms(breaks, c0, c1, c2, Z[k], x, xd, qp, qv, qa, ev, Ws[k], ws[k])
+        for k in range(T - 1):
+            cost += r * u[k] * u[k]
+        # Backward Riccati recursion of the linearised problem (15).
+        for i in range(3):
+            p[i] = ws[T - 1, i]
+            for j in range(3):
+                P[i, j] = Ws[T - 1, i, j]
+        for k in range(T - 2, -1, -1):
+            for i in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += P[i, j] * B[j]
+                PB[i] = acc
+                for j in range(3):
+                    acc = 0.0
+                    for m in range(3):
+                        acc += P[i, m] * A[m, j]
+                    PA[i, j] = acc
+            quu = r
+            qu = r * u[k]
+            for i in range(3):
+                quu += B[i] * PB[i]
+                qu += B[i] * p[i]
+            for j in range(3):
+                acc = 0.0
+                for i in range(3):
+                    acc += B[i] * PA[i, j]
+                Quz[j] = acc
+            for j in range(3):
+                K[k, j] = -Quz[j] / quu
+            kff[k] = -qu / quu
+            for i in range(3):
+                acc = ws[k, i]
+                for m in range(3):
+                    acc += A[m, i] * p[m]
+                pn[i] = acc - Quz[i] * qu / quu
+                for j in range(3):
+                    acc = Ws[k, i, j]
+                    for m in range(3):
+                        acc += A[m, i] * PA[m, j]
+                    Pn[i, j] = acc - Quz[i] * Quz[j] / quu
+            for i in range(3):
+                p[i] = pn[i]
+                for j in range(3):
+                    P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+        # Forward pass: Δu_k = kff_k + K_k Δz_k, Δz_0 = 0 (the state is fixed).
+        for i in range(3):
+            dz[i] = 0.0
+        norm2 = 0.0
+        for k in range(T - 1):
+            du = kff[k]
+            for j in range(3):
+                du += K[k, j] * dz[j]
+            u[k] += du
+            norm2 += du * du
+            for i in range(3):
+                acc = B[i] * du
+                for j in range(3):
+                    acc += A[i, j] * dz[j]
+                dz_next[i] = acc
+            for i in range(3):
+                dz[i] = dz_next[i]
+        du_norm = math.sqrt(norm2)
+        if du_norm < tol:
+            converged = True
+            break
+    return it, du_norm, converged, cost

@@ -1,0 +1,208 @@
+"""The phase-updater extension point.
+
+A phase updater decides where the reference point μ(s) sits on the curve:
+at every tick of its own period ``dt`` it reads the measured end-effector
+position x and velocity ẋ and returns the phase state (s, ṡ, s̈) (paper
+Sec. II-B: s_t from eq. 5 by GN, eq. 7; Sec. III: LQT, eqs. 12-16; Sec. IV-C:
+VM, eq. 20). The reference trajectory then follows from eq. 4.
+
+To add an updater, subclass :class:`PhaseUpdater` in one new file, give it a
+frozen ``Config`` dataclass (subclass of :class:`UpdaterConfig`), implement
+:meth:`PhaseUpdater.prepare` and :meth:`PhaseUpdater.advance`, and decorate
+it with :func:`vf_envs.phase.register_updater`. Input checks, the end-of-curve
+rule and the state bookkeeping live here, once for all updaters.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from vf_envs._validation import build_config, finite_float, positive_float
+from vf_envs.curves import Curve
+from vf_envs.errors import VFError
+
+__all__ = ["Diagnostics", "PhaseState", "PhaseUpdater", "UpdaterConfig"]
+
+
+@dataclass(frozen=True)
+class PhaseState:
+    """Phase s [m] (arc length on the curve), ṡ [m/s] and s̈ [m/s²]."""
+
+    s: float
+    sdot: float
+    sddot: float
+
+    def as_array(self) -> np.ndarray:
+        """[s, ṡ, s̈] as a fresh (3,) array."""
+        return np.array([self.s, self.sdot, self.sddot])
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """What the last :meth:`PhaseUpdater.update` did.
+
+    Attributes:
+        iterations: solver iterations used (1 for one-step updaters).
+        residual: the updater's convergence measure (documented per updater).
+        converged: whether that measure met the updater's tolerance.
+    """
+
+    iterations: int = 0
+    residual: float = 0.0
+    converged: bool = True
+
+
+@dataclass(frozen=True)
+class UpdaterConfig:
+    """Options shared by every updater.
+
+    Attributes:
+        dt: the updater's own period [s]; one :meth:`PhaseUpdater.update`
+            advances the phase by ``dt``.
+    """
+
+    dt: float = 0.001
+
+    def __post_init__(self) -> None:
+        positive_float("dt", self.dt)
+
+
+class PhaseUpdater(abc.ABC):
+    """Base class of all phase updaters (pure numpy; no simulator inside).
+
+    Life cycle: ``reset(curve, s0)`` once per episode, then ``update(x, xdot)``
+    once per tick of ``dt``. Between ticks, :meth:`propagate` extrapolates
+    the state (used when the control loop runs faster than the updater).
+
+    End of curve (for every updater): s is clamped to [0, L] and, at an end,
+    the outward components of ṡ and s̈ are set to zero, so that no velocity
+    winds up while s is stuck and the phase responds at once when the user
+    turns back.
+    """
+
+    #: Registry name, set by :func:`~vf_envs.phase.register_updater`.
+    name: ClassVar[str] = ""
+    #: The frozen dataclass of options; subclasses extend :class:`UpdaterConfig`.
+    Config: ClassVar[type[UpdaterConfig]] = UpdaterConfig
+
+    def __init__(self, **options: Any) -> None:
+        self.config = build_config(self.Config, options, owner=f"updater {self.name or type(self).__name__!r}")
+        self._curve: Curve | None = None
+        self._state: PhaseState | None = None
+        self._diagnostics = Diagnostics()
+
+    # ---------------------------------------------------------------- public
+    @property
+    def dt(self) -> float:
+        """The updater's period [s]."""
+        return self.config.dt
+
+    @property
+    def curve(self) -> Curve:
+        """The curve given to the last :meth:`reset`."""
+        self._require_reset()
+        return self._curve
+
+    @property
+    def state(self) -> PhaseState:
+        """The current phase state."""
+        self._require_reset()
+        return self._state
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        """Iterations, residual and convergence of the last update."""
+        return self._diagnostics
+
+    def reset(self, curve: Curve, s0: float) -> PhaseState:
+        """Start on ``curve`` at phase ``s0`` ∈ [0, L], at rest."""
+        if not isinstance(curve, Curve):
+            raise VFError(f"curve must be a vf_envs.curves.Curve, got {type(curve).__name__}")
+        s0 = finite_float("s0", s0)
+        if not 0.0 <= s0 <= curve.length:
+            raise VFError(f"s0 must lie in [0, L] = [0, {curve.length:.6g}], got {s0}")
+        self._curve = curve
+        self._state = PhaseState(s0, 0.0, 0.0)
+        self._diagnostics = Diagnostics()
+        self.prepare(curve, s0)
+        return self._state
+
+    def update(self, x: Any, xdot: Any) -> PhaseState:
+        """Advance one period ``dt`` given the measured EE position and velocity.
+
+        Args:
+            x: end-effector position, shape (3,) [m].
+            xdot: end-effector velocity, shape (3,) [m/s].
+
+        Raises:
+            VFError: for a wrong shape or a non-finite value (state unchanged).
+        """
+        self._require_reset()
+        x = _measurement("x", x)
+        xdot = _measurement("xdot", xdot)
+        s, sdot, sddot = self.advance(x, xdot)
+        self._state = self._clamped(s, sdot, sddot)
+        return self._state
+
+    def propagate(self, tau: float) -> PhaseState:
+        """State extrapolated ``tau`` seconds past the last update (not stored).
+
+        The default holds s̈ constant; updaters with a richer model (LQT: the
+        jerk held between solves) override it. The end rule applies.
+        """
+        st = self.state
+        return self._clamped(
+            st.s + st.sdot * tau + 0.5 * st.sddot * tau * tau,
+            st.sdot + st.sddot * tau,
+            st.sddot,
+        )
+
+    # -------------------------------------------------------- extension point
+    @abc.abstractmethod
+    def prepare(self, curve: Curve, s0: float) -> None:
+        """Per-episode set-up after :meth:`reset` stored ``curve`` and the state."""
+
+    @abc.abstractmethod
+    def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
+        """Compute the next (s, ṡ, s̈) from validated (3,) x and ẋ.
+
+        Read the current state from :attr:`state`; set ``self._diagnostics``.
+        The base class applies the end-of-curve rule to what is returned.
+        """
+
+    # --------------------------------------------------------------- helpers
+    def _clamped(self, s: float, sdot: float, sddot: float) -> PhaseState:
+        length = self._curve.length
+        if not (math.isfinite(s) and math.isfinite(sdot) and math.isfinite(sddot)):
+            raise FloatingPointError(
+                f"updater {self.name!r} produced a non-finite state ({s}, {sdot}, {sddot})"
+            )
+        if s <= 0.0:
+            s, sdot, sddot = 0.0, max(sdot, 0.0), max(sddot, 0.0)
+        elif s >= length:
+            s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)
+        return PhaseState(float(s), float(sdot), float(sddot))
+
+    def _require_reset(self) -> None:
+        if self._curve is None:
+            raise VFError(f"updater {self.name!r}: call reset(curve, s0) before using it")
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.config})"
+
+
+def _measurement(name: str, value: Any) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=np.float64)  # a copy: never keep caller memory
+    except (TypeError, ValueError) as exc:
+        raise VFError(f"{name} must be a (3,) array of numbers, got {value!r}") from exc
+    if arr.shape != (3,):
+        raise VFError(f"{name} must have shape (3,), got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise VFError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
