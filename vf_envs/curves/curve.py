@@ -139,7 +139,7 @@ class Curve:
                 ones the well-conditioned piecewise one. "bernstein" alone
                 applies the first half of the rule, "bspline" the second.
             n_basis: number of basis functions; default by the rule above.
-            degree: B-spline degree (3, 4 or 5); ignored for Bernstein. The
+            degree: B-spline degree (3, 4 or 5); unused when a Bernstein fit is chosen. The
                 default 5 (C⁴) keeps curvature errors ~1e-4 where a cubic
                 (C², piecewise-linear μ'') errs by ~1 % on a 10 cm circle.
             tolerance: largest fit error the rule accepts [m]. Set it above
@@ -173,13 +173,25 @@ class Curve:
         basis = choice("basis", basis, BASES)
         tolerance = positive_float("tolerance", tolerance)
         degree = integer("degree", degree)
+        if degree not in (3, 4, 5):
+            raise VFError(f"degree must be 3, 4 or 5, got {degree}")
         if n_basis is not None:
             n_basis = integer("n_basis", n_basis)
+        gaps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if (gaps <= 0.0).any() or (gaps > spacing * (1.0 + 1e-6)).any():
+            raise VFError(
+                f"consecutive samples must be distinct and at most spacing={spacing} m apart "
+                f"(arc length k·spacing); got gaps from {gaps.min():.3g} to {gaps.max():.3g} m"
+            )
         s = np.arange(pts.shape[0], dtype=np.float64) * spacing
         if times is not None:
             times = np.array(times, dtype=np.float64)
             if times.shape != (pts.shape[0],):
                 raise VFError(f"times must have shape ({pts.shape[0]},), got {times.shape}")
+            if not np.isfinite(times).all():
+                raise VFError("times contains NaN or inf")
+            if (np.diff(times) < 0).any():
+                raise VFError("times must be non-decreasing")
 
         def make(kind: str, size: int) -> Curve:
             if kind == "bernstein":
@@ -259,7 +271,7 @@ class Curve:
         """Osculating radius r = 1/κ [m]; inf where the curve is straight."""
         kappa = self.curvature(s)
         with np.errstate(divide="ignore"):
-            return np.where(kappa > FLAT_CURVATURE, 1.0 / np.maximum(kappa, FLAT_CURVATURE), np.inf)
+            return np.where(kappa > FLAT_CURVATURE, 1.0 / np.maximum(kappa, FLAT_CURVATURE), np.inf)[()]
 
     def normal(self, s: Any) -> np.ndarray:
         """Principal normal n (towards the centre of curvature).
@@ -289,7 +301,7 @@ class Curve:
         denom = np.sum(cross * cross, axis=-1)
         num = np.sum(cross * self.d3(s), axis=-1)
         flat = denom <= (FLAT_CURVATURE**2) * np.linalg.norm(d1, axis=-1) ** 6
-        return np.where(flat, 0.0, num / np.where(flat, 1.0, denom))
+        return np.where(flat, 0.0, num / np.where(flat, 1.0, denom))[()]
 
     def eds_margin(self, s: Any, x: Any) -> np.ndarray:
         """EDS margin h(s, x) = |μ'(s)|² - (x - μ(s))ᵀ μ''(s) (eqs. 6b, 8).
@@ -461,10 +473,11 @@ def _read_table(lines: list[str], path: Path) -> tuple[list[str], np.ndarray]:
     if len(rows) < 2:
         raise VFError(f"{str(path)!r} has no data rows")
     cols = [c.strip().lower() for c in rows[0]]
+    for k, row in enumerate(rows[1:], start=2):
+        if len(row) != len(cols):
+            raise VFError(f"{str(path)!r}: every row must have {len(cols)} values (row {k} has {len(row)})")
     try:
         data = np.array([[float(v) for v in r] for r in rows[1:]], dtype=np.float64)
     except ValueError as exc:
         raise VFError(f"{str(path)!r}: non-numeric value ({exc})") from exc
-    if data.ndim != 2 or data.shape[1] != len(cols):
-        raise VFError(f"{str(path)!r}: every row must have {len(cols)} values")
     return cols, data

@@ -54,7 +54,8 @@ def spatial_sampling(points: Any, spacing: float, times: Any = None) -> SpatialS
         spacing: distance between consecutive samples Δ [m], > 0 and no longer
             than the polyline.
         times: optional (n,) non-decreasing time stamps [s] of ``points``.
-            Within a dwell the time of arrival is kept.
+            A sample exactly at a dwell gets the time of arrival; the
+            motion after it is timed from the departure.
 
     Returns:
         The samples, their arc-length coordinates and their times.
@@ -77,12 +78,9 @@ def spatial_sampling(points: Any, spacing: float, times: Any = None) -> SpatialS
             raise VFError("times must be non-decreasing")
 
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    keep = np.concatenate([[True], seg > 0.0])  # drop exact repeats (dwells)
-    pts, seg = pts[keep], seg[seg > 0.0]
-    if pts.shape[0] < 2:
+    moving = seg > 0.0  # zero-length segments are dwells: they add no length
+    if not moving.any():
         raise VFError("points must contain at least two distinct positions")
-    if t is not None:
-        t = t[keep]
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     total = float(cum[-1])
     if spacing > total * (1.0 + LENGTH_RTOL):
@@ -92,6 +90,13 @@ def spatial_sampling(points: Any, spacing: float, times: Any = None) -> SpatialS
     s = np.arange(n_intervals + 1, dtype=np.float64) * spacing
     # The last sample may exceed the length by rounding only: put it at the end.
     query = np.minimum(s, total)
-    samples = np.column_stack([np.interp(query, cum, pts[:, d]) for d in range(3)])
-    sample_times = None if t is None else np.interp(query, cum, t)
+    # Segment k of positive length runs from point i_k to i_k + 1; a sample at
+    # its end belongs to it, so a sample at a dwell gets the arrival time and
+    # the next segment starts from the departure time.
+    start = np.flatnonzero(moving)
+    k = np.minimum(np.searchsorted(cum[start + 1], query, side="left"), start.size - 1)
+    i = start[k]
+    frac = (query - cum[i]) / seg[i]
+    samples = pts[i] + frac[:, None] * (pts[i + 1] - pts[i])
+    sample_times = None if t is None else t[i] + frac * (t[i + 1] - t[i])
     return SpatialSamples(samples, s, sample_times)
