@@ -2,12 +2,20 @@
 
 Implements Braglia, Calinon and Biagiotti, "A Minimum-Jerk Approach to Handle
 Singularities in Virtual Fixtures", IEEE RA-L 9(11), 2024: curves fitted to
-demonstrations (:mod:`vf_envs.curves`) and the phase updaters that place the
-reference point μ(s) on them (:mod:`vf_envs.phase`).
+demonstrations (:mod:`vf_envs.curves`), the phase updaters that place the
+reference point μ(s) on them (:mod:`vf_envs.phase`), and Gymnasium
+environments of a simulated Panda under admittance guidance
+(:mod:`vf_envs.envs`), registered on import:
+
+>>> import gymnasium as gym, vf_envs
+>>> env = gym.make("vf_envs/TargetFollowing-v0", updater="lqt")   # doctest: +SKIP
 """
 
 from vf_envs.errors import VFError
+from vf_envs.registration import ENV_IDS, register_envs
+
+register_envs()
 
 __version__ = "0.1.0"
 
-__all__ = ["VFError", "__version__"]
+__all__ = ["ENV_IDS", "VFError", "__version__"]

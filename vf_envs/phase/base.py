@@ -203,6 +203,7 @@ def _measurement(name: str, value: Any) -> np.ndarray:
         raise VFError(f"{name} must be a (3,) array of numbers, got {value!r}") from exc
     if arr.shape != (3,):
         raise VFError(f"{name} must have shape (3,), got shape {arr.shape}")
-    if not np.isfinite(arr).all():
+    # The sum is finite for any finite input but the huge; test exactly only then.
+    if not math.isfinite(arr[0] + arr[1] + arr[2]) and not np.isfinite(arr).all():
         raise VFError(f"{name} must be finite, got {arr.tolist()}")
     return arr

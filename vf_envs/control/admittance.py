@@ -1,0 +1,175 @@
+"""Cartesian admittance of the virtual fixture (paper eq. 17).
+
+    M μ̂̈ + B μ̂̇ + K (μ̂ - μ(s)) = F                          (eq. 17, "static")
+
+M, B, K diagonal; defaults m = 1.5 kg, b = 15 N s/m, k = 200 N/m (Sec.
+IV-A; the paper's "N m" for k is a typo): ω_n = √(k/m) ≈ 11.5 rad/s,
+ζ = b / (2√(km)) ≈ 0.43, static deflection F/k (5 cm for 10 N).
+
+The optional ``"moving"`` form puts the dynamics on the deviation from a
+moving reference, M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F, with μ̇, μ̈ from
+eq. 4. Both are discretised exactly (zero-order hold of F and of the
+reference over one step, matrix exponential per axis), so the update is
+stable at any step and reproduces the continuous step response.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+import numpy as np
+import scipy.linalg as sl
+
+from vf_envs._validation import choice, nonnegative_weights, positive_float
+from vf_envs.errors import VFError
+
+__all__ = ["Admittance", "AdmittanceConfig", "admittance_step"]
+
+
+@dataclass(frozen=True)
+class AdmittanceConfig:
+    """Parameters of eq. 17 (per-axis diagonals, scalars broadcast).
+
+    Attributes:
+        mass: m [kg], > 0.
+        damping: b [N s/m], >= 0.
+        stiffness: k [N/m], >= 0 (0: free admittance without a fixture).
+        reference: "static" (eq. 17 as printed) or "moving" (relative form).
+    """
+
+    mass: float | tuple[float, float, float] = 1.5
+    damping: float | tuple[float, float, float] = 15.0
+    stiffness: float | tuple[float, float, float] = 200.0
+    reference: str = "static"
+
+    def __post_init__(self) -> None:
+        mass = nonnegative_weights("mass", self.mass)
+        if (mass <= 0).any():
+            raise VFError(f"mass must be > 0 on every axis, got {mass.tolist()}")
+        object.__setattr__(self, "mass", tuple(mass))
+        object.__setattr__(self, "damping", tuple(nonnegative_weights("damping", self.damping)))
+        object.__setattr__(self, "stiffness", tuple(nonnegative_weights("stiffness", self.stiffness)))
+        choice("reference", self.reference, ("static", "moving"))
+
+    @property
+    def natural_frequency(self) -> np.ndarray:
+        """ω_n = √(k/m) per axis [rad/s]."""
+        return np.sqrt(np.array(self.stiffness) / np.array(self.mass))
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        """ζ = b / (2√(km)) per axis (inf where k = 0)."""
+        k, m, b = (np.array(v) for v in (self.stiffness, self.mass, self.damping))
+        with np.errstate(divide="ignore"):
+            return b / (2.0 * np.sqrt(k * m))
+
+
+class Admittance:
+    """Exact discrete-time integration of eq. 17 at a fixed step ``dt``.
+
+    State: μ̂ (``position``) and μ̂̇ (``velocity``), (3,) each [m, m/s].
+    """
+
+    def __init__(self, config: AdmittanceConfig | None = None, dt: float = 0.001, **options: Any) -> None:
+        if config is None:
+            config = AdmittanceConfig(**options)
+        elif options:
+            raise VFError("pass either an AdmittanceConfig or keyword options, not both")
+        self.config = config
+        self.dt = positive_float("dt", dt)
+        m, b, k = (np.array(v) for v in (config.mass, config.damping, config.stiffness))
+        self._m, self._b, self._k = m, b, k
+        # Per axis: z = [e, ė], ż = Ac z + Bc u, u = (force input)/m.
+        self._ad = np.empty((3, 2, 2))
+        self._bd = np.empty((3, 2))
+        for i in range(3):
+            aug = np.zeros((3, 3))
+            aug[:2, :2] = [[0.0, 1.0], [-k[i] / m[i], -b[i] / m[i]]]
+            aug[1, 2] = 1.0 / m[i]
+            phi = sl.expm(aug * self.dt)
+            self._ad[i], self._bd[i] = phi[:2, :2], phi[:2, 2]
+        self._zero = np.zeros(3)
+        #: Rows μ̂, μ̂̇, μ̂̈ and, for the "moving" form, the reference μ, μ̇ of
+        #: the previous step (5, 3); updated in place by :meth:`step`.
+        self.state = np.zeros((5, 3))
+        self._moving = config.reference == "moving"
+
+    @property
+    def position(self) -> np.ndarray:
+        """μ̂ [m] (a view of :attr:`state`)."""
+        return self.state[0]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """μ̂̇ [m/s] (a view of :attr:`state`)."""
+        return self.state[1]
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """μ̂̈ [m/s²] (a view of :attr:`state`)."""
+        return self.state[2]
+
+    @property
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(A_d (3, 2, 2), B_d (3, 2), [m; b; k] (3, 3)) of the exact discretisation."""
+        return self._ad, self._bd, np.vstack([self._m, self._b, self._k])
+
+    def reset(self, position: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """Set μ̂ and μ̂̇ (copied in); μ̂̈ = 0."""
+        self.state[0] = position
+        self.state[1] = 0.0 if velocity is None else velocity
+        self.state[2] = 0.0
+        self.state[3] = self.state[0]  # no deviation from the reference at the start
+        self.state[4] = self.state[1]
+
+    def step(
+        self,
+        force: np.ndarray,
+        reference: np.ndarray,
+        reference_velocity: np.ndarray | None = None,
+        reference_acceleration: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advance one ``dt`` with F and μ(s) held over the step.
+
+        Args:
+            force: measured force F (3,) [N].
+            reference: μ(s) (3,) [m].
+            reference_velocity, reference_acceleration: μ̇, μ̈ (eq. 4), used
+                by the "moving" form only (zero if omitted).
+
+        Returns:
+            (μ̂, μ̂̇, μ̂̈) after the step -- the command of the inner controller
+            (views of :attr:`state`, overwritten by the next step).
+        """
+        zero, moving = self._zero, self._moving
+        admittance_step(moving, self._ad, self._bd, self._m, self._b, self._k, self.state, force, reference,
+                        zero if reference_velocity is None or not moving else reference_velocity,
+                        zero if reference_acceleration is None or not moving else reference_acceleration)  # fmt: skip
+        return self.position, self.velocity, self.acceleration
+
+
+@nb.njit(cache=True, nogil=True)
+def admittance_step(moving, ad, bd, m, b, k, state, force, ref, ref_d, ref_dd):  # pragma: no cover - compiled
+    """In place on state = [μ̂; μ̂̇; μ̂̈; μ_prev; μ̇_prev]: one exact step.
+
+    "static": μ̂ is the state and the reference μ is held over the step, so
+    the deviation entering the step is μ̂ - μ (new reference).
+    "moving": the deviation e = μ̂ - μ(t) itself obeys eq. 17 whatever μ(t)
+    does, so it is carried over from the previous reference and μ̂ = μ + e.
+    """
+    for i in range(3):
+        if moving:
+            e = state[0, i] - state[3, i]
+            ed = state[1, i] - state[4, i]
+            state[3, i] = ref[i]
+            state[4, i] = ref_d[i]
+        else:
+            e = state[0, i] - ref[i]
+            ed = state[1, i]
+        e_n = ad[i, 0, 0] * e + ad[i, 0, 1] * ed + bd[i, 0] * force[i]
+        ed_n = ad[i, 1, 0] * e + ad[i, 1, 1] * ed + bd[i, 1] * force[i]
+        state[0, i] = ref[i] + e_n
+        state[1, i] = ref_d[i] + ed_n
+        state[2, i] = ref_dd[i] + (force[i] - b[i] * ed_n - k[i] * e_n) / m[i]

@@ -1,0 +1,510 @@
+"""The virtual-fixture environment: a Panda under admittance guidance.
+
+One class serves every task (:mod:`vf_envs.envs.tasks`) and every phase
+updater (:mod:`vf_envs.phase`, or "gc" for no fixture).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from vf_envs._validation import choice, finite_float, nonnegative_float, positive_float
+from vf_envs.control import Admittance, AdmittanceConfig, ArmImpedance, CartesianGains, HumanHand
+from vf_envs.control.loop import fixture_tick
+from vf_envs.curves import Curve, library
+from vf_envs.envs.tasks import Task, make_task
+from vf_envs.errors import VFError
+from vf_envs.phase import PhaseUpdater, available_updaters, make_updater
+from vf_envs.sim.panda import panda_data
+from vf_envs.sim.robot import PandaSim
+
+__all__ = ["RECORD_FIELDS", "VirtualFixtureEnv"]
+
+#: Per-physics-tick signals kept with ``record=True`` (see :meth:`VirtualFixtureEnv.recording`).
+RECORD_FIELDS = ("time", "x", "xdot", "force", "hand_force", "s", "sdot", "sddot", "mu", "mu_hat", "target")
+
+_POS_BOUND, _VEL_BOUND = 2.0, 10.0
+
+
+def _ratio(name: str, period: float, base: float, base_name: str) -> int:
+    k = round(period / base)
+    if k < 1 or not math.isclose(period, k * base, rel_tol=1e-9, abs_tol=1e-12):
+        raise VFError(f"{name}={period} s must be an integer multiple of {base_name}={base} s")
+    return k
+
+
+class VirtualFixtureEnv(gym.Env):
+    """Franka Panda with a virtual fixture, guided by a simulated operator's hand.
+
+    ## Description
+
+    A MuJoCo Panda (1 kHz, ``implicitfast``) carries an F/T sensor and a
+    handle. Its EE runs the admittance of the paper's eq. 17 around the
+    reference point μ(s) of a curve, tracked by a Cartesian inverse-dynamics
+    controller with fixed orientation; a phase updater (GN, LQT, VM, ...)
+    moves s from the measured EE position and velocity. The agent is the
+    operator: it sets where its hand intends to be, and the arm impedance
+    turns that intent into the force on the handle, every physics tick.
+    Braglia, Calinon and Biagiotti, RA-L 2024, Sec. IV-A, Fig. 4.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``, held for one agent step (default 20 ms).
+    ``action_mode="hand"`` (default): intended hand displacement from the EE
+    position at the start of the step, in units of ``hand_reach`` [m]
+    (0: relaxed, following the handle); the hand reaches it through a
+    critically damped filter and pushes through the arm impedance
+    (:class:`vf_envs.control.ArmImpedance`). ``action_mode="force"``: force
+    in units of ``max_force`` [N], low-pass filtered. Actions outside
+    [-1, 1] are clipped; NaN or a wrong shape raises.
+
+    ## Observation Space
+
+    ``Box(float32)``; positions in the task frame (world axes, origin at the
+    centroid of the curve):
+
+    ===== ============================================ ======
+    index observation                                  unit
+    ===== ============================================ ======
+    0-2   EE position                                  m
+    3-5   EE velocity                                  m/s
+    6-8   target (following) or goal (reaching)        m
+    9-11  measured force (F/T, handle weight removed)  N
+    12-14 s/L, ṡ, s̈ (only with ``observe_phase``)      -, m/s, m/s²
+    ===== ============================================ ======
+
+    Values are clipped to the bounds (±2 m, ±10 m/s, ±4 max_force, and
+    [0, 1], ±10 m/s, ±1000 m/s² for the phase).
+
+    ## Rewards
+
+    Per agent step: ``-tracking_weight · ‖e‖ [m]`` (EE to target or goal),
+    ``-effort_weight · (‖F_h‖/max_force)²`` and ``-force_rate_weight ·
+    mean‖dF_h/dt‖ / max_force_rate``; each term is in ``info``. A failure
+    adds ``-failure_penalty``.
+
+    ## Starting State
+
+    At rest, the EE on the curve at the task's start phase (found by IK with
+    the fixed tool orientation, pointing down), no force. Nothing is random
+    except the sensor noise (seeded by ``reset(seed=...)``).
+
+    ## Episode End
+
+    Truncation by the registered step limit (60 s reaching, 50 s
+    following). Termination with ``info["failure"]`` when the physics
+    diverges (non-finite state, joint speed > 3× the datasheet limit) or the
+    EE leaves the workspace (farther than ``workspace_radius`` from the
+    task origin); the observation is then the last valid one.
+
+    ## Arguments
+
+    ``task`` ("center_reaching", "target_following" or a Task);
+    ``updater`` (any of :func:`vf_envs.phase.available_updaters` or "gc");
+    ``updater_kwargs`` (options of the updater; the LQT defaults to the
+    task's preset); ``curve`` (a Curve or a library name); ``physics_dt``
+    (1 ms), ``control_dt`` (= physics_dt), ``updater_dt`` (the updater's
+    own), ``agent_dt`` (20 ms) -- each a multiple of the previous;
+    ``action_mode``, ``hand_reach`` (0.1 m), ``max_force`` (40 N);
+    ``operator_profile`` (an ArmImpedance, a mapping of its fields, or an
+    object with an ``arm`` attribute); ``admittance`` (AdmittanceConfig or
+    mapping; defaults m = 1.5 kg, b = 15 N s/m, k = 200 N/m);
+    ``reference`` ("static": eq. 17 as printed; "moving": relative to μ̇, μ̈);
+    ``reference_cutoff`` (Hz; low-pass on ṡ, s̈ used by "moving", None for
+    none); ``gains`` (CartesianGains); ``sensor_noise`` (std of white F/T
+    noise, N); ``observe_phase``; ``render_mode``, ``width``, ``height``,
+    ``camera``; ``record``; the reward weights; ``workspace_radius``.
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        task: str | Task = "target_following",
+        *,
+        updater: str = "lqt",
+        updater_kwargs: Mapping[str, Any] | None = None,
+        curve: Curve | str | None = None,
+        physics_dt: float = 0.001,
+        control_dt: float | None = None,
+        updater_dt: float | None = None,
+        agent_dt: float = 0.02,
+        action_mode: str = "hand",
+        hand_reach: float = 0.1,
+        max_force: float = 40.0,
+        operator_profile: Any = None,
+        admittance: AdmittanceConfig | Mapping[str, Any] | None = None,
+        reference: str = "static",
+        reference_cutoff: float | None = 20.0,
+        gains: CartesianGains | None = None,
+        sensor_noise: float = 0.0,
+        observe_phase: bool = False,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "front",
+        record: bool = False,
+        tracking_weight: float = 10.0,
+        effort_weight: float = 0.1,
+        force_rate_weight: float = 0.05,
+        failure_penalty: float = 10.0,
+        workspace_radius: float = 0.5,
+    ) -> None:
+        self.task = make_task(task)
+        if not isinstance(updater, str) or updater not in (*available_updaters(), "gc"):
+            raise VFError(f"unknown updater {updater!r}; available: {', '.join((*available_updaters(), 'gc'))}")
+        self.updater_name = updater
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise VFError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.action_mode = choice("action_mode", action_mode, ("hand", "force"))
+        self.curve = self._make_curve(curve)
+
+        # Rates: physics <= control <= updater, control <= agent.
+        self.physics_dt = positive_float("physics_dt", physics_dt)
+        self.control_dt = self.physics_dt if control_dt is None else positive_float("control_dt", control_dt)
+        self._n_control = _ratio("control_dt", self.control_dt, self.physics_dt, "physics_dt")
+        self.agent_dt = positive_float("agent_dt", agent_dt)
+        self._n_agent = _ratio("agent_dt", self.agent_dt, self.physics_dt, "physics_dt")
+        _ratio("agent_dt", self.agent_dt, self.control_dt, "control_dt")
+
+        self.updater: PhaseUpdater | None = None
+        self._n_updater = 0
+        if updater != "gc":
+            opts = dict(updater_kwargs or {})
+            if updater == "lqt":
+                opts.setdefault("preset", self.task.name)
+            if updater_dt is not None:
+                opts["dt"] = positive_float("updater_dt", updater_dt)
+            self.updater = make_updater(updater, **opts)
+            self._n_updater = _ratio("updater dt", self.updater.dt, self.control_dt, "control_dt")
+        elif updater_kwargs:
+            raise VFError("updater='gc' takes no updater_kwargs")
+
+        self.hand_reach = positive_float("hand_reach", hand_reach)
+        self.max_force = positive_float("max_force", max_force)
+        self.arm = self._make_arm(operator_profile)
+        if isinstance(admittance, Mapping):
+            admittance = AdmittanceConfig(**admittance)
+        elif admittance is None:
+            admittance = AdmittanceConfig(reference=choice("reference", reference, ("static", "moving")))
+        elif not isinstance(admittance, AdmittanceConfig):
+            raise VFError(f"admittance must be an AdmittanceConfig or a mapping, got {type(admittance).__name__}")
+        self.admittance_config = admittance
+        self.reference_cutoff = None if reference_cutoff is None else positive_float("reference_cutoff", reference_cutoff)
+        self.gains = CartesianGains() if gains is None else gains
+        if not isinstance(self.gains, CartesianGains):
+            raise VFError(f"gains must be a CartesianGains, got {type(gains).__name__}")
+        self.sensor_noise = nonnegative_float("sensor_noise", sensor_noise)
+        self.observe_phase = bool(observe_phase)
+        self.record = bool(record)
+        self.weights = {
+            "tracking": nonnegative_float("tracking_weight", tracking_weight),
+            "effort": nonnegative_float("effort_weight", effort_weight),
+            "force_rate": nonnegative_float("force_rate_weight", force_rate_weight),
+        }
+        self.failure_penalty = nonnegative_float("failure_penalty", failure_penalty)
+        self.workspace_radius = positive_float("workspace_radius", workspace_radius)
+
+        # Simulation, built once and reused by every reset.
+        self.sim = PandaSim(self.curve, timestep=self.physics_dt)
+        self.origin = self.curve.samples.mean(axis=0)
+        self._home = np.array(panda_data().home)
+        self._vel_limit = 3.0 * np.array(panda_data().velocity_limits)
+        self.sim.reset(self._home)
+        self._rotation = self.sim.ee_rotation()  # fixed tool orientation: pointing down
+        self._q_start, ik_err = self.sim.solve_ik(self.curve.position(self.task.start_phase(self.curve)),
+                                                  self._rotation, self._home)  # fmt: skip
+        if ik_err > 1e-4:
+            raise VFError(f"the start of the curve is out of reach (IK error {ik_err:.3g} m)")
+        self._admittance = Admittance(self.admittance_config, dt=self.control_dt)
+        self._hand = HumanHand(self.arm, self.physics_dt, max_force=self.max_force, mode=self.action_mode)
+        self._gain_array = self.gains.as_array()
+        self._tau = np.zeros(7)
+        self._mu = np.zeros(3)
+        self._phase_buf = np.zeros(3)
+        self._adm_mats = self._admittance.matrices
+        self._width, self._height, self._camera = int(width), int(height), camera
+        self._renderer = None
+
+        n_obs = 15 if self.observe_phase else 12
+        high = np.array([_POS_BOUND] * 3 + [_VEL_BOUND] * 3 + [_POS_BOUND] * 3 + [4 * self.max_force] * 3
+                        + ([1.0, _VEL_BOUND, 1000.0] if self.observe_phase else []), dtype=np.float32)  # fmt: skip
+        low = -high
+        if self.observe_phase:
+            low[12] = 0.0
+        assert high.shape == (n_obs,)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
+        self._obs = np.zeros(n_obs, dtype=np.float32)
+
+    # ------------------------------------------------------------ construction
+    def _make_curve(self, curve: Curve | str | None) -> Curve:
+        if curve is None:
+            return self.task.default_curve()
+        if isinstance(curve, str):
+            return library.make_curve(curve)
+        if isinstance(curve, Curve):
+            return curve
+        raise VFError(f"curve must be a Curve, a library name or None, got {type(curve).__name__}")
+
+    @staticmethod
+    def _make_arm(profile: Any) -> ArmImpedance:
+        if profile is None:
+            return ArmImpedance()
+        if isinstance(profile, ArmImpedance):
+            return profile
+        if isinstance(profile, Mapping):
+            return ArmImpedance(**profile)
+        arm = getattr(profile, "arm", None)
+        if isinstance(arm, ArmImpedance):
+            return arm
+        raise VFError("operator_profile must be an ArmImpedance, a mapping of its fields, or have an 'arm' attribute")
+
+    # ---------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        sim = self.sim
+        sim.reset(self._q_start, hand_mass=self.arm.mass)
+        s0 = self.task.start_phase(self.curve)
+        x0 = sim.ee_position()
+        self._phase = None if self.updater is None else self.updater.reset(self.curve, s0)
+        self._since_update = 0
+        self._admittance.reset(x0)
+        self._hand.reset(x0)
+        self._sdot_f, self._sddot_f = 0.0, 0.0
+        self._force = np.zeros(3)
+        self._errors: list[float] = []
+        self._target = np.asarray(self.task.target(self.curve, 0.0), dtype=np.float64)
+        sim.set_target(self._target)
+        sim.forward()
+        self._chunks: list[dict[str, np.ndarray]] = []
+        self._failure: str | None = None
+        self._x_last = x0
+        self._observe(x0, np.zeros(3))
+        return self._obs.copy(), self._info(0.0, {})
+
+    def step(self, action: Any):
+        if not hasattr(self, "_phase"):
+            raise VFError("call reset() before step()")
+        a = self._check_action(action)
+        if self._failure is not None:
+            raise VFError(f"the episode ended with a failure ({self._failure}); call reset()")
+        sim, hand = self.sim, self._hand
+        m, d = sim.model, sim.data
+        x_start = self._x_last  # the EE position measured at the last tick
+        command = x_start + a * self.hand_reach if self.action_mode == "hand" else a * self.max_force
+        support = -self.arm.mass * m.opt.gravity  # the person carries their hand's weight
+        n = self._n_agent
+        rec = {k: np.empty((n, 3)) for k in RECORD_FIELDS if k != "time"} if self.record else None
+        stats = np.zeros(2)  # accumulated |F_h|² and |dF_h/dt|
+        site_x, xipos, wrench = d.site_xpos[sim.ee_id], d.xipos[sim.handle_id], d.xfrc_applied[sim.handle_id]
+        step1, step2, n_control = mujoco.mj_step1, mujoco.mj_step2, self._n_control
+        x = xd = x_start
+        for k in range(n):
+            step1(m, d)
+            jac, jminv = sim.jacobians()
+            x = site_x.copy()
+            xd = jac[:3] @ d.qvel
+            if not math.isfinite(x[0] + x[1] + x[2] + xd[0] + xd[1] + xd[2]):
+                self._failure = "physics diverged (non-finite state)"
+                break
+            if k % n_control == 0:
+                self._control(x, xd, jac, jminv)
+            hand.step_applied(command, x, xd, support, x - xipos, wrench, stats)
+            d.ctrl[:] = self._tau
+            step2(m, d)
+            if rec is not None:
+                self._record_tick(rec, k, x, xd, hand.force)
+        force_sum, rate_sum = stats
+        qd = sim.data.qvel
+        if self._failure is None:
+            if not np.isfinite(qd).all() or (np.abs(sim.qd) > self._vel_limit).any():
+                self._failure = "physics diverged (joint speed beyond 3x the datasheet limit)"
+            elif np.linalg.norm(x - self.origin) > self.workspace_radius:
+                self._failure = f"end effector left the workspace (> {self.workspace_radius} m from the task origin)"
+        self._x_last = x
+        if rec is not None:
+            self._store_chunk(rec, k + 1)
+        self._target = np.asarray(self.task.target(self.curve, sim.time), dtype=np.float64)
+        sim.set_target(self._target)
+        error = float(np.linalg.norm(x - self._target)) if np.isfinite(x).all() else float("nan")
+        terms = {
+            "tracking": -self.weights["tracking"] * (error if math.isfinite(error) else self.workspace_radius),
+            "effort": -self.weights["effort"] * (force_sum / max(k + 1, 1)) / self.max_force**2,
+            "force_rate": -self.weights["force_rate"] * (rate_sum / max(k + 1, 1)) / self.arm.max_force_rate,
+        }
+        reward = sum(terms.values()) - (self.failure_penalty if self._failure else 0.0)
+        if self._failure is None:
+            self._errors.append(error)
+            self._observe(x, xd)
+        terminated = self._failure is not None
+        return self._obs.copy(), float(reward), terminated, False, self._info(error, terms)
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode= to the constructor")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            self._renderer = MujocoRenderer(self.sim.model, self.sim.data, width=self._width,
+                                            height=self._height, camera_name=self._camera)  # fmt: skip
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --------------------------------------------------------------- the loop
+    def _control(self, x: np.ndarray, xd: np.ndarray, jac: np.ndarray, jminv: np.ndarray) -> None:
+        """One control tick: F/T, phase, reference (eq. 4), admittance (eq. 17), torques."""
+        sim = self.sim
+        force = sim.ft_force()
+        if self.sensor_noise > 0:
+            force = force + self.np_random.normal(0.0, self.sensor_noise, 3)
+        self._force = force
+        if self.updater is None:  # gravity compensation: bias torques only
+            np.copyto(self._tau, np.clip(sim.robot_bias(), -sim.torque_limits, sim.torque_limits))
+            return
+        if self._since_update == 0:
+            self._phase = self.updater.update(x, xd)
+            self._diagnostics = self.updater.diagnostics
+        else:
+            self._phase = self.updater.propagate(self._since_update * self.control_dt)
+        self._since_update = (self._since_update + 1) % self._n_updater
+        ph, seg = self._phase, self.curve.segments
+        moving = self.admittance_config.reference == "moving"
+        if moving:
+            sd, sdd = self._filtered_rates(ph.sdot, ph.sddot)
+        else:
+            sd, sdd = ph.sdot, ph.sddot
+        phase = self._phase_buf
+        phase[0], phase[1], phase[2] = ph.s, sd, sdd
+        ad, bd, mbk = self._adm_mats
+        fixture_tick(moving, seg.breaks, seg.c0, seg.c1, seg.c2, phase, force, ad, bd, mbk, self._admittance.state,
+                     self._mu, jac, jminv, sim.robot_bias(), sim.q, sim.qd, x,
+                     sim.data.site_xmat[sim.ee_id].reshape(3, 3), self._rotation, self._home, self._gain_array,
+                     sim.torque_limits, self._tau)  # fmt: skip
+
+    def _filtered_rates(self, sdot: float, sddot: float) -> tuple[float, float]:
+        """First-order low-pass of ṡ, s̈ at ``reference_cutoff`` (finite-difference noise of GN/VM)."""
+        if self.reference_cutoff is None:
+            return sdot, sddot
+        alpha = 1.0 - math.exp(-2.0 * math.pi * self.reference_cutoff * self.control_dt)
+        self._sdot_f += alpha * (sdot - self._sdot_f)
+        self._sddot_f += alpha * (sddot - self._sddot_f)
+        return self._sdot_f, self._sddot_f
+
+    def _observe(self, x: np.ndarray, xd: np.ndarray) -> None:
+        obs = self._obs
+        obs[0:3] = x - self.origin
+        obs[3:6] = xd
+        obs[6:9] = self._target - self.origin
+        obs[9:12] = self._force
+        if self.observe_phase:
+            ph = self._phase
+            obs[12:15] = (ph.s / self.curve.length, ph.sdot, ph.sddot) if ph is not None else (0.0, 0.0, 0.0)
+        np.clip(obs, self.observation_space.low, self.observation_space.high, out=obs)
+
+    def _info(self, error: float, terms: dict[str, float]) -> dict[str, Any]:
+        info: dict[str, Any] = {
+            "tracking_error": error,
+            "force": self._force.copy(),
+            "hand_force": self._hand.force.copy(),
+            "time": self.sim.time,
+            "is_success": self.task.is_success(np.asarray(self._errors)),
+        }
+        for name, value in terms.items():
+            info[f"reward_{name}"] = value
+        if self._phase is not None:
+            info["phase"] = (self._phase.s, self._phase.sdot, self._phase.sddot)
+            diag = getattr(self, "_diagnostics", None)
+            if diag is not None:
+                info["diagnostics"] = {"iterations": diag.iterations, "residual": diag.residual,
+                                       "converged": diag.converged}  # fmt: skip
+        if self._failure is not None:
+            info["failure"] = self._failure
+        return info
+
+    def _check_action(self, action: Any) -> np.ndarray:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise VFError(f"action must be a (3,) array of numbers, got {action!r}") from exc
+        if a.shape != (3,):
+            raise VFError(f"action must have shape (3,), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise VFError(f"action must be finite, got {a.tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    # --------------------------------------------------------------- records
+    def _record_tick(self, rec: dict[str, np.ndarray], k: int, x, xd, fh) -> None:
+        ph = self._phase
+        rec["x"][k] = x
+        rec["xdot"][k] = xd
+        rec["force"][k] = self._force
+        rec["hand_force"][k] = fh
+        rec["target"][k] = self._target
+        if ph is None:
+            rec["s"][k] = rec["sdot"][k] = rec["sddot"][k] = np.nan
+            rec["mu"][k] = rec["mu_hat"][k] = np.nan
+        else:
+            rec["s"][k], rec["sdot"][k], rec["sddot"][k] = ph.s, ph.sdot, ph.sddot
+            rec["mu"][k] = self._mu
+            rec["mu_hat"][k] = self._admittance.state[0]
+
+    def _store_chunk(self, rec: dict[str, np.ndarray], n: int) -> None:
+        chunk = {k: v[:n] for k, v in rec.items()}
+        for k in ("s", "sdot", "sddot"):
+            chunk[k] = chunk[k][:, 0]
+        t_end = self.sim.time
+        chunk["time"] = t_end - self.physics_dt * np.arange(n, 0, -1)
+        self._chunks.append(chunk)
+
+    def recording(self) -> dict[str, np.ndarray]:
+        """Every physics tick of the episode so far (``record=True``): copies.
+
+        Keys :data:`RECORD_FIELDS`; (n,) for time and the phase, (n, 3)
+        otherwise; positions in the world frame [m], forces [N]; the phase
+        is NaN for "gc". ``target`` is the target of the agent step.
+        """
+        if not self.record:
+            raise VFError("recording() needs record=True")
+        if not getattr(self, "_chunks", None):
+            return {k: np.empty((0,) if k in ("time", "s", "sdot", "sddot") else (0, 3)) for k in RECORD_FIELDS}
+        return {k: np.concatenate([c[k] for c in self._chunks]) for k in RECORD_FIELDS}
+
+    # --------------------------------------------------------------- pickling
+    def __getstate__(self) -> dict[str, Any]:
+        state = {k: v for k, v in self.__dict__.items() if k not in ("sim", "_renderer")}
+        sim = self.sim
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(sim.model, spec))
+        mujoco.mj_getState(sim.model, sim.data, physics, spec)
+        state["_physics"] = (physics, sim.data.sensordata.copy(), sim.extra_mass)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        physics, sensordata, extra_mass = state.pop("_physics")
+        self.__dict__.update(state)
+        self._renderer = None
+        self.sim = PandaSim(self.curve, timestep=self.physics_dt)
+        self.sim.reset(self._home, hand_mass=extra_mass)
+        m, d, spec = self.sim.model, self.sim.data, mujoco.mjtState.mjSTATE_INTEGRATION
+        mujoco.mj_setState(m, d, physics, spec)
+        mujoco.mj_forward(m, d)  # derived quantities (rendering, accessors) ...
+        mujoco.mj_setState(m, d, physics, spec)  # ... without touching the solver's warm start
+        d.sensordata[:] = sensordata  # the F/T reading of the last completed step
