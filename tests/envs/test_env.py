@@ -173,6 +173,8 @@ def test_render_arrays(mode):
     if mode == "rgb_array":
         assert img.shape == (120, 160, 3) and img.dtype == np.uint8
         assert img.std() > 10  # not blank
+        blue = (img[..., 2].astype(int) - img[..., 0] > 80) & (img[..., 2] > 120)
+        assert blue.sum() > 50  # the curve (drawn at render time) is in the picture
     else:
         assert img.shape == (120, 160) and np.isfinite(img).all() and img.std() > 0
 
@@ -209,6 +211,9 @@ def test_thousand_random_steps_without_nan(env_id, updater):
         ({"updater": "lqt", "updater_kwargs": {"horizon": 1}}, "horizon"),
         ({"updater": "gc", "updater_kwargs": {"dt": 0.01}}, "gc"),
         ({"gains": "stiff"}, "gains"),
+        ({"camera": "ceiling"}, "unknown camera"),
+        ({"width": 0}, "width"),
+        ({"height": 100000}, "width x height"),
         ({"task": "juggling"}, "unknown task"),
     ],
 )

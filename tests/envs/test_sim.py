@@ -56,16 +56,17 @@ def test_model_uses_the_packaged_numbers(sim):
     assert not m.body_gravcomp.any()
 
 
-def test_no_self_contact_at_home_and_curve_is_visual_only():
+def test_no_self_contact_at_home_and_only_visual_extras():
     spec = build_scene(library.monitor_path())
     m = spec.compile()
     d = mujoco.MjData(m)
     d.qpos[:7] = panda_data().home
     mujoco.mj_forward(m, d)
     assert d.ncon == 0
-    curve_geoms = [i for i in range(m.ngeom) if m.geom(i).name.startswith("curve_")]
-    assert len(curve_geoms) > 300
-    assert all(m.geom_contype[i] == 0 and m.geom_conaffinity[i] == 0 for i in curve_geoms)
+    assert m.ngeom < 40  # the curve is drawn at render time, not simulated
+    target = m.body("target").id
+    assert m.body_mocapid[target] >= 0
+    assert all(m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0 for g in range(m.ngeom) if m.geom_bodyid[g] == target)
     assert {m.camera(i).name for i in range(m.ncam)} >= {"front", "side"}
 
 

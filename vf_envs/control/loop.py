@@ -21,7 +21,8 @@ __all__ = ["fixture_tick"]
 
 @nb.njit(cache=True, nogil=True)
 def fixture_tick(moving, breaks, c0, c1, c2, phase, force, ad, bd, mbk, adm, mu_out,
-                 jac, jminv, bias, q, qd, x, rot, rot_des, q_home, gains, tau_limit, tau):  # pragma: no cover  # fmt: skip
+                 jac, jminv, qfrc_bias, jac_com, extra_weight, q, qd, x, rot, rot_des, q_home, gains, tau_limit,
+                 tau):  # pragma: no cover  # fmt: skip
     """Torques ``tau`` for one tick; ``adm`` ([μ̂; μ̂̇; μ̂̈]) and ``mu_out`` (μ) in place.
 
     Args:
@@ -32,9 +33,19 @@ def fixture_tick(moving, breaks, c0, c1, c2, phase, force, ad, bd, mbk, adm, mu_
         ad, bd, mbk: :attr:`Admittance.matrices`.
         adm: admittance state (5, 3), updated.
         mu_out: (3,) receives μ(s).
-        jac, jminv, bias, q, qd, x, rot, rot_des, q_home, gains, tau_limit, tau:
+        qfrc_bias, jac_com, extra_weight: MuJoCo's bias forces and the
+            correction J_comᵀ m_h g that removes the operator's hand from them
+            (:meth:`vf_envs.sim.robot.PandaSim.weight_correction`).
+        jac, jminv, q, qd, x, rot, rot_des, q_home, gains, tau_limit, tau:
             as in :func:`osc_torque`, which also compensates ``force``.
     """
+    n = q.shape[0]
+    bias = np.empty(n)
+    for j in range(n):
+        acc = qfrc_bias[j]
+        for i in range(3):
+            acc += jac_com[i, j] * extra_weight[i]
+        bias[j] = acc
     ev = np.empty((3, 3))
     eval_point(breaks, c0, c1, c2, phase[0], ev)
     ref_d = np.zeros(3)

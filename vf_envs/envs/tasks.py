@@ -28,6 +28,8 @@ class Task(abc.ABC):
     """
 
     name = ""
+    #: Whether :meth:`target` depends on time (else it is computed once per episode).
+    moving_target = True
     duration: float = 60.0
 
     @abc.abstractmethod
@@ -43,8 +45,9 @@ class Task(abc.ABC):
         """Target (or goal) position at time ``t`` [s] (3,) [m]."""
 
     @abc.abstractmethod
-    def is_success(self, errors: np.ndarray) -> bool:
-        """Success given the per-step tracking errors of the episode so far [m]."""
+    def is_success(self, mean_error: float, min_error: float) -> bool:
+        """Success given the mean and the smallest per-step tracking error so far [m]
+        (NaN before the first step)."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +65,7 @@ class CenterReachingTask(Task):
     """
 
     name = "center_reaching"
+    moving_target = False
     duration: float = 60.0
     goal_fraction: float = 0.5
     success_radius: float = 0.005
@@ -84,8 +88,8 @@ class CenterReachingTask(Task):
             raise VFError("center reaching needs a curved point: the chosen point of this curve is straight")
         return centre
 
-    def is_success(self, errors: np.ndarray) -> bool:
-        return bool(errors.size and errors.min() <= self.success_radius)
+    def is_success(self, mean_error: float, min_error: float) -> bool:
+        return bool(min_error <= self.success_radius)
 
 
 @dataclass(frozen=True)
@@ -117,8 +121,8 @@ class TargetFollowingTask(Task):
     def target(self, curve: Curve, t: float) -> np.ndarray:
         return curve.position(min(max(t, 0.0) / self.duration, 1.0) * curve.length)
 
-    def is_success(self, errors: np.ndarray) -> bool:
-        return bool(errors.size and errors.mean() <= self.success_error)
+    def is_success(self, mean_error: float, min_error: float) -> bool:
+        return bool(mean_error <= self.success_error)
 
 
 TASKS: dict[str, type[Task]] = {"center_reaching": CenterReachingTask, "target_following": TargetFollowingTask}

@@ -23,6 +23,7 @@ from vf_envs.envs.tasks import Task, make_task
 from vf_envs.errors import VFError
 from vf_envs.phase import PhaseUpdater, available_updaters, make_updater
 from vf_envs.sim.panda import panda_data
+from vf_envs.sim.render import SceneRenderer
 from vf_envs.sim.robot import PandaSim
 
 __all__ = ["RECORD_FIELDS", "VirtualFixtureEnv"]
@@ -236,6 +237,7 @@ class VirtualFixtureEnv(gym.Env):
         self._phase_buf = np.zeros(3)
         self._adm_mats = self._admittance.matrices
         self._width, self._height, self._camera = int(width), int(height), camera
+        SceneRenderer(self.sim.model, np.zeros((0, 3)), self._width, self._height, camera)  # validates the arguments
         self._renderer = None
 
         n_obs = 15 if self.observe_phase else 12
@@ -285,7 +287,7 @@ class VirtualFixtureEnv(gym.Env):
         self._hand.reset(x0)
         self._sdot_f, self._sddot_f = 0.0, 0.0
         self._force = np.zeros(3)
-        self._errors: list[float] = []
+        self._error_sum, self._error_count, self._error_min = 0.0, 0, math.inf
         self._target = np.asarray(self.task.target(self.curve, 0.0), dtype=np.float64)
         sim.set_target(self._target)
         sim.forward()
@@ -337,8 +339,9 @@ class VirtualFixtureEnv(gym.Env):
         self._x_last = x
         if rec is not None:
             self._store_chunk(rec, k + 1)
-        self._target = np.asarray(self.task.target(self.curve, sim.time), dtype=np.float64)
-        sim.set_target(self._target)
+        if self.task.moving_target:
+            self._target = np.asarray(self.task.target(self.curve, sim.time), dtype=np.float64)
+            sim.set_target(self._target)
         error = float(np.linalg.norm(x - self._target)) if np.isfinite(x).all() else float("nan")
         terms = {
             "tracking": -self.weights["tracking"] * (error if math.isfinite(error) else self.workspace_radius),
@@ -347,7 +350,9 @@ class VirtualFixtureEnv(gym.Env):
         }
         reward = sum(terms.values()) - (self.failure_penalty if self._failure else 0.0)
         if self._failure is None:
-            self._errors.append(error)
+            self._error_sum += error
+            self._error_count += 1
+            self._error_min = min(self._error_min, error)
             self._observe(x, xd)
         terminated = self._failure is not None
         return self._obs.copy(), float(reward), terminated, False, self._info(error, terms)
@@ -357,11 +362,9 @@ class VirtualFixtureEnv(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode= to the constructor")
             return None
         if self._renderer is None:
-            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
-
-            self._renderer = MujocoRenderer(self.sim.model, self.sim.data, width=self._width,
-                                            height=self._height, camera_name=self._camera)  # fmt: skip
-        return self._renderer.render(self.render_mode)
+            points = self.curve.position(np.linspace(0.0, self.curve.length, int(self.curve.length / 0.005) + 2))
+            self._renderer = SceneRenderer(self.sim.model, points, self._width, self._height, self._camera)
+        return self._renderer.render(self.sim.data, self.render_mode)
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -380,7 +383,7 @@ class VirtualFixtureEnv(gym.Env):
             np.copyto(self._tau, np.clip(sim.robot_bias(), -sim.torque_limits, sim.torque_limits))
             return
         if self._since_update == 0:
-            self._phase = self.updater.update(x, xd)
+            self._phase = self.updater._update_trusted(x, xd)
             self._diagnostics = self.updater.diagnostics
         else:
             self._phase = self.updater.propagate(self._since_update * self.control_dt)
@@ -394,9 +397,11 @@ class VirtualFixtureEnv(gym.Env):
         phase = self._phase_buf
         phase[0], phase[1], phase[2] = ph.s, sd, sdd
         ad, bd, mbk = self._adm_mats
+        jac_com, weight = sim.weight_correction()
+        d = sim.data
         fixture_tick(moving, seg.breaks, seg.c0, seg.c1, seg.c2, phase, force, ad, bd, mbk, self._admittance.state,
-                     self._mu, jac, jminv, sim.robot_bias(), sim.q, sim.qd, x,
-                     sim.data.site_xmat[sim.ee_id].reshape(3, 3), self._rotation, self._home, self._gain_array,
+                     self._mu, jac, jminv, d.qfrc_bias, jac_com, weight, d.qpos[:7], d.qvel[:7], x,
+                     d.site_xmat[sim.ee_id].reshape(3, 3), self._rotation, self._home, self._gain_array,
                      sim.torque_limits, self._tau)  # fmt: skip
 
     def _filtered_rates(self, sdot: float, sddot: float) -> tuple[float, float]:
@@ -425,7 +430,9 @@ class VirtualFixtureEnv(gym.Env):
             "force": self._force.copy(),
             "hand_force": self._hand.force.copy(),
             "time": self.sim.time,
-            "is_success": self.task.is_success(np.asarray(self._errors)),
+            "is_success": self.task.is_success(
+                self._error_sum / self._error_count if self._error_count else math.nan, self._error_min
+            ),
         }
         for name, value in terms.items():
             info[f"reward_{name}"] = value

@@ -143,8 +143,11 @@ class PhaseUpdater(abc.ABC):
             VFError: for a wrong shape or a non-finite value (state unchanged).
         """
         self._require_reset()
-        x = _measurement("x", x)
-        xdot = _measurement("xdot", xdot)
+        return self._update_trusted(_measurement("x", x), _measurement("xdot", xdot))
+
+    def _update_trusted(self, x: np.ndarray, xdot: np.ndarray) -> PhaseState:
+        """:meth:`update` for callers whose x, ẋ are finite (3,) float arrays they
+        will not modify, e.g. the simulator loop; skips the input checks."""
         s, sdot, sddot = self.advance(x, xdot)
         self._state = self._clamped(s, sdot, sddot)
         return self._state

@@ -199,10 +199,19 @@ class LQTUpdater(PhaseUpdater):
         return float(z1[0]), float(z1[1]), float(z1[2])
 
     def propagate(self, tau: float) -> PhaseState:
-        """State ``tau`` seconds after the last solve, with its jerk held."""
-        a, b = discrete_system(tau, self.config.input_matrix)
-        z = a @ self.state.as_array() + b * self._jerk
-        return self._clamped(float(z[0]), float(z[1]), float(z[2]))
+        """State ``tau`` seconds after the last solve, with its jerk held.
+
+        ``discrete_system(tau) @ z + B(tau) u``, written out: for "exact" the
+        continuous triple integrator; for "paper" s̈ steps by u·tau.
+        """
+        st, j = self.state, self._jerk
+        if self.config.input_matrix == "exact":
+            s = st.s + tau * (st.sdot + tau * (0.5 * st.sddot + tau * j / 6.0))
+            sdot = st.sdot + tau * (st.sddot + 0.5 * tau * j)
+        else:
+            s = st.s + tau * (st.sdot + 0.5 * tau * st.sddot)
+            sdot = st.sdot + tau * st.sddot
+        return self._clamped(s, sdot, st.sddot + tau * j)
 
     # ---------------------------------------------------------- batch (eq. 16)
     def _transfer_matrices(self) -> tuple[np.ndarray, np.ndarray]:

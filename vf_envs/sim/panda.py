@@ -211,21 +211,13 @@ def _add_world(spec: mujoco.MjSpec, workspace_center: np.ndarray) -> None:
                     contype=0, conaffinity=0, group=2)  # fmt: skip
 
 
-def _add_curve(spec: mujoco.MjSpec, curve: Curve, step: float = 0.01) -> None:
-    n = max(2, int(np.ceil(curve.length / step)) + 1)
-    pts = curve.position(np.linspace(0.0, curve.length, n))
-    for k in range(n - 1):
-        spec.worldbody.add_geom(name=f"curve_{k}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                                fromto=[*pts[k], *pts[k + 1]], size=[0.003, 0, 0], rgba=(0.1, 0.25, 0.85, 1.0),
-                                contype=0, conaffinity=0, group=2)  # fmt: skip
-
-
 def build_scene(curve: Curve | None = None, *, timestep: float = 0.001) -> mujoco.MjSpec:
-    """The scene as an :class:`mujoco.MjSpec`: table, Panda, handle, target, curve, cameras.
+    """The scene as an :class:`mujoco.MjSpec`: table, Panda, handle, target, cameras.
 
     Args:
-        curve: fixture curve drawn as visual-only capsules (no collision);
-            None draws nothing.
+        curve: fixture curve; the cameras aim at its centroid. (It is drawn
+            at render time by :class:`vf_envs.sim.render.SceneRenderer`,
+            not as model geoms, which would cost physics time.)
         timestep: physics step [s]; the integrator is ``implicitfast``.
 
     Names: joints ``panda_joint1..7``, actuators ``panda_joint1_motor``...,
@@ -245,6 +237,4 @@ def build_scene(curve: Curve | None = None, *, timestep: float = 0.001) -> mujoc
     _add_robot(spec)
     spec.add_sensor(name="ft_force", type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=FT_SITE)
     spec.add_sensor(name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=FT_SITE)
-    if curve is not None:
-        _add_curve(spec, curve)
     return spec

@@ -96,6 +96,13 @@ class PandaSim:
         mujoco.mj_solveM(m, d, self.jminv, self.jac)
         return self.jac, self.jminv
 
+    def weight_correction(self) -> tuple[np.ndarray, np.ndarray]:
+        """(J_com of the handle (3, nv), the hand's weight m_h g (3,)): the bias of
+        the robot alone is ``qfrc_bias + J_comᵀ m_h g`` (see :meth:`robot_bias`)."""
+        if self.extra_mass != 0.0:
+            mujoco.mj_jacBodyCom(self.model, self.data, self._jac_com, None, self.handle_id)
+        return self._jac_com, self._extra_weight
+
     def robot_bias(self) -> np.ndarray:
         """Bias forces h(q, q̇) of the robot alone [N m]: ``qfrc_bias`` without the
         weight of the operator's hand, which the robot's controller does not
