@@ -58,3 +58,93 @@ def test_dsj_bad_input(kwargs):
     args = {"signal": np.arange(10.0), "dt": 0.01, "length": 1.0} | kwargs
     with pytest.raises(VFError):
         dimensionless_squared_jerk(**args)
+
+
+# ------------------------------------------------------------- force rates
+from vf_envs.metrics import (  # noqa: E402
+    force_rates,
+    holding_force,
+    log_dimensionless_jerk,
+    low_pass,
+    rate_stats,
+    spectral_arc_length,
+    tangential_force,
+)
+
+
+def test_constant_force_has_zero_rates():
+    f = np.tile([3.0, -4.0, 1.0], (2000, 1))
+    rates = force_rates(f, 0.001)
+    assert np.nanmax(np.abs(rates.direction)) < 1e-9
+    assert np.nanmax(np.abs(rates.modulus)) < 1e-9
+    assert rates.mask[1:].all()
+
+
+@pytest.mark.parametrize("omega", [0.5, 2.0, 7.0])
+def test_force_rotating_at_omega_gives_omega(omega):
+    t = np.arange(0.0, 4.0, 0.001)
+    f = np.c_[5 * np.cos(omega * t), 5 * np.sin(omega * t), np.full_like(t, 2.0)]
+    rates = force_rates(f, 0.001)
+    inner = slice(200, -200)  # away from the filter's edges
+    # The direction of (5 cos, 5 sin, 2) turns at ω·5/√29 about... its own cone: |dû/dt| = ω·5/√29.
+    assert np.allclose(rates.direction[inner], omega * 5 / np.sqrt(29), rtol=1e-3)
+    assert np.nanmax(np.abs(rates.modulus[inner])) < 1e-6
+    planar = force_rates(f * [1.0, 1.0, 0.0], 0.001)  # a force turning in its plane at ω gives ω
+    assert np.allclose(planar.direction[inner], omega, rtol=1e-3)
+
+
+def test_modulus_rate_of_a_ramp_and_masking():
+    t = np.arange(0.0, 2.0, 0.001)
+    f = np.c_[3.0 * t, np.zeros_like(t), np.zeros_like(t)]  # |F| = 3t, direction fixed
+    rates = force_rates(f, 0.001, min_force=1.0, cutoff=None)
+    assert np.allclose(rates.modulus[t >= 0.5], 3.0, rtol=1e-6)
+    assert np.isnan(rates.modulus[t < 0.33]).all() and np.isnan(rates.direction[t < 0.33]).all()
+    assert np.nanmax(rates.direction) < 1e-9
+
+
+def test_direction_rate_is_exact_for_large_steps():
+    """atan2 is exact even for a 179° flip between samples (acos would be ill-conditioned)."""
+    a = np.deg2rad(179.0)
+    f = np.array([[2.0, 0, 0]] * 20 + [[2 * np.cos(a), 2 * np.sin(a), 0]] * 20)
+    rates = force_rates(f, 0.01, cutoff=None)
+    assert np.nanmax(rates.direction) == pytest.approx(a / 0.01, rel=1e-12)
+
+
+def test_rate_stats_and_low_pass():
+    stats = rate_stats(np.r_[np.arange(101.0), np.nan])
+    assert (stats.median, stats.q1, stats.q3, stats.p95) == (50.0, 25.0, 75.0, 95.0)
+    t = np.arange(0, 2, 0.001)
+    noisy = np.sin(2 * np.pi * t) + 0.2 * np.sin(2 * np.pi * 200 * t)
+    clean = low_pass(noisy, 0.001, 20.0)
+    assert np.abs(clean - np.sin(2 * np.pi * t))[100:-100].max() < 0.01  # zero phase: no lag
+    with pytest.raises(VFError, match="Nyquist"):
+        low_pass(noisy, 0.001, 600.0)
+
+
+def test_tangential_and_holding_force():
+    tangent = np.array([[0.0, 2.0, 0.0], [1.0, 0.0, 0.0]])
+    force = np.array([[0.0, 5.0, 0.0], [3.0, 4.0, 0.0]])
+    assert np.allclose(tangential_force(force, tangent), [5.0, 3.0])
+    assert np.allclose(holding_force(force, tangent), [0.0, 2.0])  # purely tangential: zero holding force
+
+
+def _min_jerk_velocity(distance, duration, dt=0.001):
+    t = np.arange(0.0, duration + dt / 2, dt)
+    tau = t / duration
+    return distance / duration * (30 * tau**2 - 60 * tau**3 + 30 * tau**4)
+
+
+@pytest.mark.parametrize("distance,duration", [(0.3, 1.0), (0.05, 2.0)])
+def test_ldlj_and_sparc_of_a_minimum_jerk_reach(distance, duration):
+    v = _min_jerk_velocity(distance, duration)
+    # LDLJ = -ln(720 / 1.875²) = -5.32 (v_peak = 1.875 D/T, ∫ jerk² = 720 D²/T⁵)
+    assert log_dimensionless_jerk(v, 0.001) == pytest.approx(-np.log(720 / 1.875**2), abs=0.01)
+    # SPARC of a minimum-jerk reach: about -1.4 (Balasubramanian et al. 2012, 2015)
+    assert spectral_arc_length(v, 0.001) == pytest.approx(-1.40, abs=0.02)
+
+
+def test_sparc_and_ldlj_drop_for_two_submovements():
+    v = _min_jerk_velocity(0.3, 1.0)
+    two = np.r_[v, v]  # a stop in the middle
+    assert spectral_arc_length(two, 0.001) < spectral_arc_length(v, 0.001) - 0.3
+    assert log_dimensionless_jerk(two, 0.001) < log_dimensionless_jerk(v, 0.001) - 1.0
