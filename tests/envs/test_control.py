@@ -139,3 +139,42 @@ def test_arm_bad_config(bad):
 def test_gains_bad_config(bad):
     with pytest.raises(VFError):
         CartesianGains(**bad)
+
+
+def test_tremor_has_its_rms_and_frequency():
+    arm = ArmImpedance(tremor_amplitude=0.1, tremor_frequency=10.0)
+    hand = HumanHand(arm, dt=0.001, max_force=50.0)
+    hand.reset(np.zeros(3))
+    rng = np.random.default_rng(0)
+    n = 40000
+    forces = np.array([hand.step(np.zeros(3), np.zeros(3), np.zeros(3), rng.standard_normal(6)).copy()
+                       for _ in range(n)])  # fmt: skip
+    tail = forces[2000:, 0]
+    assert np.sqrt(np.mean(tail**2)) == pytest.approx(0.1, rel=0.1)
+    spectrum = np.abs(np.fft.rfft(tail)) ** 2
+    freq = np.fft.rfftfreq(tail.size, 0.001)
+    peak = freq[np.argmax(spectrum)]
+    assert 8.0 <= peak <= 12.0
+
+
+def test_signal_dependent_noise_scales_with_the_force():
+    arm = ArmImpedance(stiffness=300.0, force_noise=0.1, max_force_rate=1e5)
+    rng = np.random.default_rng(1)
+    stds = []
+    for offset in (0.02, 0.06):
+        hand = HumanHand(arm, dt=0.001, max_force=100.0)
+        hand.reset(np.zeros(3))
+        f = np.array([hand.step(np.array([offset, 0, 0]), np.zeros(3), np.zeros(3), rng.standard_normal(6)).copy()
+                      for _ in range(20000)])[3000:, 0]  # fmt: skip
+        mean = 300.0 * offset
+        assert f.mean() == pytest.approx(mean, rel=0.05)
+        stds.append(f.std() / mean)
+    assert stds[0] == pytest.approx(0.1, rel=0.25) and stds[1] == pytest.approx(0.1, rel=0.25)
+
+
+def test_no_noise_without_noise_inputs():
+    hand = HumanHand(ArmImpedance(tremor_amplitude=0.1, force_noise=0.1), dt=0.001)
+    hand.reset(np.zeros(3))
+    for _ in range(100):
+        f = hand.step(np.zeros(3), np.zeros(3), np.zeros(3))
+    assert np.array_equal(f, np.zeros(3))

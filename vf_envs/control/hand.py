@@ -13,15 +13,26 @@ the operator acts at 50 Hz. In ``"force"`` mode the action is a force,
 first-order low-pass filtered at ``bandwidth``, then saturated and
 rate-limited the same way.
 
+Two physiological noises are added to F_h, each per axis and driven by
+white noise the caller supplies (so that it comes from the env's seeded
+generator):
+
+* physiological tremor, narrow-band around ``tremor_frequency`` (8-12 Hz),
+  RMS ``tremor_amplitude`` (≈ 0.05-0.1 N; Elble 1996, DESIGN §5) -- an AR(2)
+  resonator of 4 Hz bandwidth;
+* signal-dependent motor noise (Harris & Wolpert, Nature 1998): std
+  ``force_noise`` · |F_h|, low-passed at ``bandwidth``.
+
 Default impedance: K_h = 300 N/m (relaxed arm ≈ 135 N/m, van Beek et al.
 2015; a grip holding a handle is stiffer), B_h = 0.05 K_h s (Selen et al.
-2009). The hand mass is not here: it is added to the handle body in the
-simulation (its weight carried by the person, its inertia felt by the
+2009). The hand mass is not applied here: the simulation adds it to the
+handle body (its weight carried by the person, its inertia felt by the
 robot through the F/T sensor).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -29,7 +40,11 @@ import numpy as np
 
 from vf_envs._validation import nonnegative_float, positive_float
 
-__all__ = ["ArmImpedance", "HumanHand"]
+__all__ = ["NOISE_CHANNELS", "ArmImpedance", "HumanHand"]
+
+#: White-noise inputs per tick: 3 for the tremor, 3 for the motor noise.
+NOISE_CHANNELS = 6
+_TREMOR_BANDWIDTH = 4.0  # [Hz], spread of 8-12 Hz tremor around its centre
 
 
 @dataclass(frozen=True)
@@ -42,6 +57,9 @@ class ArmImpedance:
         mass: hand mass moving with the handle [kg], >= 0.
         bandwidth: smoothing of the intent (or of the force command) [Hz].
         max_force_rate: limit of |dF_h/dt| per axis [N/s].
+        tremor_amplitude: RMS tremor force per axis [N], >= 0.
+        tremor_frequency: centre frequency of the tremor [Hz].
+        force_noise: signal-dependent noise, std as a fraction of |F_h|.
 
     The saturation of |F_h| belongs to the task set-up (the environment's
     ``max_force``) and is passed to :class:`HumanHand`.
@@ -52,6 +70,9 @@ class ArmImpedance:
     mass: float = 1.0
     bandwidth: float = 4.0
     max_force_rate: float = 400.0
+    tremor_amplitude: float = 0.0
+    tremor_frequency: float = 10.0
+    force_noise: float = 0.0
 
     def __post_init__(self) -> None:
         positive_float("stiffness", self.stiffness)
@@ -61,6 +82,14 @@ class ArmImpedance:
         nonnegative_float("mass", self.mass)
         positive_float("bandwidth", self.bandwidth)
         positive_float("max_force_rate", self.max_force_rate)
+        nonnegative_float("tremor_amplitude", self.tremor_amplitude)
+        positive_float("tremor_frequency", self.tremor_frequency)
+        nonnegative_float("force_noise", self.force_noise)
+
+    @property
+    def noisy(self) -> bool:
+        """Whether any noise channel is on."""
+        return self.tremor_amplitude > 0.0 or self.force_noise > 0.0
 
 
 class HumanHand:
@@ -72,9 +101,19 @@ class HumanHand:
         self.max_force = positive_float("max_force", max_force)
         self.mode = mode
         self._omega = 2.0 * np.pi * arm.bandwidth
-        #: Rows: hand position x_h, velocity ẋ_h, filtered force command, force F_h.
-        self.state = np.zeros((4, 3))
+        # AR(2) tremor resonator y_k = a1 y_{k-1} + a2 y_{k-2} + g ξ_k, scaled to RMS amplitude.
+        r = math.exp(-math.pi * _TREMOR_BANDWIDTH * dt)
+        a1, a2 = 2.0 * r * math.cos(2.0 * math.pi * arm.tremor_frequency * dt), -r * r
+        var = (1.0 - a2) / ((1.0 + a2) * ((1.0 - a2) ** 2 - a1 * a1))  # stationary variance for g = 1
+        a_sdn = math.exp(-2.0 * math.pi * arm.bandwidth * dt)
+        #: [a1, a2, tremor gain, motor-noise pole, its input gain, coefficient of variation]
+        self._noise = np.array([a1, a2, arm.tremor_amplitude / math.sqrt(var), a_sdn, math.sqrt(1 - a_sdn**2),
+                                arm.force_noise])  # fmt: skip
+        #: Rows: x_h, ẋ_h, filtered force command, F_h (with noise), tremor
+        #: y_{k-1}, y_{k-2}, motor-noise state, F_h without noise.
+        self.state = np.zeros((8, 3))
         self._previous = np.zeros(3)
+        self._quiet = np.zeros(NOISE_CHANNELS)
 
     @property
     def position(self) -> np.ndarray:
@@ -88,26 +127,28 @@ class HumanHand:
 
     @property
     def force(self) -> np.ndarray:
-        """F_h of the last step [N] (view)."""
+        """F_h of the last step, noise included [N] (view)."""
         return self.state[3]
 
     def reset(self, position: np.ndarray) -> None:
-        """Hand at ``position``, at rest, no force."""
+        """Hand at ``position``, at rest, no force, noise states at zero."""
         self.state[:] = 0.0
         self.state[0] = position
         self._previous = np.zeros(3)
 
-    def step(self, command: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+    def step(self, command: np.ndarray, x: np.ndarray, xdot: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
         """Advance one tick; return the force on the handle F_h (3,) [N].
 
         Args:
             command: intended hand position [m] ("hand" mode) or force [N]
                 ("force" mode).
             x, xdot: handle position and velocity [m, m/s].
+            noise: (6,) standard-normal draws (tremor, motor noise); None: none.
         """
         arm = self.arm
         _step(self.mode == "hand", self._omega, self.dt, arm.stiffness, arm.damping, self.max_force,
-              arm.max_force_rate, command, x, xdot, self.state)  # fmt: skip
+              arm.max_force_rate, command, x, xdot, self.state, self._quiet if noise is None else noise,
+              self._noise)  # fmt: skip
         return self.state[3]
 
     def step_applied(
@@ -115,12 +156,13 @@ class HumanHand:
         command: np.ndarray,
         x: np.ndarray,
         xdot: np.ndarray,
+        noise: np.ndarray,
         support: np.ndarray,
         lever: np.ndarray,
         wrench: np.ndarray,
         stats: np.ndarray,
     ) -> None:
-        """:meth:`step`, then the wrench on the handle body, in one compiled call.
+        """:meth:`step`, then the wrench on the handle body, in compiled code.
 
         ``wrench`` (6,) receives [F_h + support; lever × (F_h + support)], the
         body wrench of a force at ``lever`` from the body's centre of mass
@@ -129,13 +171,13 @@ class HumanHand:
         """
         arm = self.arm
         _step(self.mode == "hand", self._omega, self.dt, arm.stiffness, arm.damping, self.max_force,
-              arm.max_force_rate, command, x, xdot, self.state)  # fmt: skip
+              arm.max_force_rate, command, x, xdot, self.state, noise, self._noise)  # fmt: skip
         _wrench(self.state[3], self._previous, support, lever, self.dt, wrench, stats)
 
 
 @nb.njit(cache=True, nogil=True)
-def _step(hand_mode, w, dt, stiffness, damping, max_force, max_rate, command, x, xdot, state):  # pragma: no cover
-    """In place: intent filter (or force low-pass), impedance, saturation, rate limit."""
+def _step(hand_mode, w, dt, stiffness, damping, max_force, max_rate, command, x, xdot, state, xi, noise):  # pragma: no cover
+    """In place: intent filter (or force low-pass), impedance, saturation, rate limit, noise."""
     pos, vel, filt, force = state[0], state[1], state[2], state[3]
     raw = np.empty(3)
     if hand_mode:
@@ -152,13 +194,22 @@ def _step(hand_mode, w, dt, stiffness, damping, max_force, max_rate, command, x,
     norm = np.sqrt(raw[0] * raw[0] + raw[1] * raw[1] + raw[2] * raw[2])
     scale = max_force / norm if norm > max_force else 1.0
     step = max_rate * dt
+    # The noise-free force is rate-limited; the noises ride on top of it.
+    smooth = state[7]
     for i in range(3):
-        change = raw[i] * scale - force[i]
+        change = raw[i] * scale - smooth[i]
         if change > step:
             change = step
         elif change < -step:
             change = -step
-        force[i] += change
+        smooth[i] += change
+    magnitude = np.sqrt(smooth[0] * smooth[0] + smooth[1] * smooth[1] + smooth[2] * smooth[2])
+    for i in range(3):
+        tremor = noise[0] * state[4, i] + noise[1] * state[5, i] + noise[2] * xi[i]
+        state[5, i] = state[4, i]
+        state[4, i] = tremor
+        state[6, i] = noise[3] * state[6, i] + noise[4] * xi[3 + i]
+        force[i] = smooth[i] + tremor + noise[5] * magnitude * state[6, i]
 
 
 @nb.njit(cache=True, nogil=True)

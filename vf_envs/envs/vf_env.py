@@ -17,6 +17,7 @@ from gymnasium import spaces
 
 from vf_envs._validation import choice, finite_float, nonnegative_float, positive_float
 from vf_envs.control import Admittance, AdmittanceConfig, ArmImpedance, CartesianGains, HumanHand
+from vf_envs.control.hand import NOISE_CHANNELS
 from vf_envs.control.loop import fixture_tick
 from vf_envs.curves import Curve, library
 from vf_envs.envs.tasks import Task, make_task
@@ -231,6 +232,7 @@ class VirtualFixtureEnv(gym.Env):
             raise VFError(f"the start of the curve is out of reach (IK error {ik_err:.3g} m)")
         self._admittance = Admittance(self.admittance_config, dt=self.control_dt)
         self._hand = HumanHand(self.arm, self.physics_dt, max_force=self.max_force, mode=self.action_mode)
+        self._no_noise = np.zeros((self._n_agent, NOISE_CHANNELS))
         self._gain_array = self.gains.as_array()
         self._tau = np.zeros(7)
         self._mu = np.zeros(3)
@@ -313,6 +315,7 @@ class VirtualFixtureEnv(gym.Env):
         stats = np.zeros(2)  # accumulated |F_h|² and |dF_h/dt|
         site_x, xipos, wrench = d.site_xpos[sim.ee_id], d.xipos[sim.handle_id], d.xfrc_applied[sim.handle_id]
         step1, step2, n_control = mujoco.mj_step1, mujoco.mj_step2, self._n_control
+        noise = self._hand_noise(n)
         x = xd = x_start
         for k in range(n):
             step1(m, d)
@@ -324,7 +327,7 @@ class VirtualFixtureEnv(gym.Env):
                 break
             if k % n_control == 0:
                 self._control(x, xd, jac, jminv)
-            hand.step_applied(command, x, xd, support, x - xipos, wrench, stats)
+            hand.step_applied(command, x, xd, noise[k], support, x - xipos, wrench, stats)
             d.ctrl[:] = self._tau
             step2(m, d)
             if rec is not None:
@@ -403,6 +406,12 @@ class VirtualFixtureEnv(gym.Env):
                      self._mu, jac, jminv, d.qfrc_bias, jac_com, weight, d.qpos[:7], d.qvel[:7], x,
                      d.site_xmat[sim.ee_id].reshape(3, 3), self._rotation, self._home, self._gain_array,
                      sim.torque_limits, self._tau)  # fmt: skip
+
+    def _hand_noise(self, n: int) -> np.ndarray:
+        """Standard-normal inputs of the hand's noise channels for ``n`` ticks (zeros if quiet)."""
+        if not self.arm.noisy:
+            return self._no_noise[:n]
+        return self.np_random.standard_normal((n, NOISE_CHANNELS))
 
     def _filtered_rates(self, sdot: float, sddot: float) -> tuple[float, float]:
         """First-order low-pass of ṡ, s̈ at ``reference_cutoff`` (finite-difference noise of GN/VM)."""
