@@ -466,6 +466,11 @@ class VirtualFixtureEnv(gym.Env):
             raise VFError(f"action must be finite, got {a.tolist()}")
         return np.clip(a, -1.0, 1.0)
 
+    @property
+    def target(self) -> np.ndarray:
+        """Current target (following) or goal (reaching) in the world frame [m] (copy)."""
+        return self._target.copy()
+
     # --------------------------------------------------------------- records
     def _record_tick(self, rec: dict[str, np.ndarray], k: int, x, xd, fh) -> None:
         ph = self._phase

@@ -1,0 +1,94 @@
+"""``vf-report``: run the paper's experiments in simulation and write the comparison report.
+
+With no arguments: the ``quick`` protocol, seed 0, all cores, output in
+``reports/latest/`` (re-running resumes: finished runs are skipped).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from baselines.experiments.protocol import PROTOCOLS, TASK_UPDATERS
+from baselines.experiments.report import write_report
+from baselines.experiments.runner import run_sweep
+from baselines.profiles import sample_population
+from vf_envs import VFError
+
+ALL_UPDATERS = tuple(sorted({u for us in TASK_UPDATERS.values() for u in us}))
+
+
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments: one line on stderr, exit status 2."""
+
+    def error(self, message: str):  # noqa: D102
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="vf-report",
+        description="Compare phase updaters (GN, LQT, VM, GC) on the paper's center-reaching and target-following "
+        "tasks with simulated users; writes report.md, summary.json and figures.",
+    )
+    p.add_argument("--protocol", default="quick", choices=sorted(PROTOCOLS),
+                   help="quick: a few minutes; paper: the paper's 86 runs (default: quick)")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed of the users and of every run (default 0)")
+    p.add_argument("--out", type=Path, default=Path("reports/latest"), help="output directory (default reports/latest)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--updaters", default=",".join(ALL_UPDATERS),
+                   help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: all)")  # fmt: skip
+    p.add_argument("--users", type=int, default=None, help="use only the first N users per task (a smaller sweep)")
+    p.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``vf-report`` console script."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        updaters = tuple(u.strip() for u in args.updaters.split(",") if u.strip())
+        unknown = sorted(set(updaters) - set(ALL_UPDATERS))
+        if unknown or not updaters:
+            raise VFError(f"--updaters: unknown {', '.join(unknown) or '(empty)'}; choose from {', '.join(ALL_UPDATERS)}")
+        if args.workers is not None and args.workers < 1:
+            raise VFError(f"--workers must be >= 1, got {args.workers}")
+        protocol = PROTOCOLS[args.protocol].override(args.users, args.duration)
+        population = sample_population(args.seed, n=protocol.n_users)
+        specs = protocol.runs(population, args.seed, updaters)
+        if not specs:
+            raise VFError("the selection leaves no runs")
+        config = {
+            "protocol": protocol.__dict__,
+            "seed": args.seed,
+            "updaters": updaters,
+            "runs": len(specs),
+            "population": [{"user": u.user_id, "expertise": u.expertise, "dominant_hand": u.dominant_hand}
+                           for u in population],  # fmt: skip
+        }
+        args.out.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        rows = run_sweep(specs, args.out, args.seed, n_users=protocol.n_users, workers=args.workers,
+                         progress=not args.no_progress)  # fmt: skip
+        config["sweep_wall_s"] = round(time.perf_counter() - start, 1)
+        config["workers"] = args.workers or os.cpu_count()
+        write_report(rows, args.out, protocol=args.protocol, seed=args.seed, config=config,
+                     figures=not args.no_figures)  # fmt: skip
+    except (VFError, RuntimeError) as exc:
+        print(f"vf-report: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("vf-report: interrupted; finished runs are kept, re-run the same command to resume", file=sys.stderr)
+        return 130
+    print(f"wrote {args.out}/report.md, summary.json and figures ({len(rows)} runs)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,115 @@
+"""Experiment protocols: which runs make up a sweep.
+
+A run is (task, updater, user, hand, repetition, seed). ``paper`` mirrors
+the paper's Sec. IV: center reaching with 3 users (two of them novices) x
+GN, LQT, ~60 s each; target following with 10 users x 8 runs (each of GN,
+LQT, VM, GC with each hand), 50 s each. ``quick`` is a subset that runs in
+a few minutes on two cores: center reaching with 2 users (a novice and an
+expert) x GN, LQT, 30 s; target following with 4 users x GN, LQT, VM, GC,
+dominant hand, 50 s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from vf_envs import VFError
+
+__all__ = ["PROTOCOLS", "TASK_UPDATERS", "Protocol", "RunSpec"]
+
+#: Updaters compared per task in the paper.
+TASK_UPDATERS = {"center_reaching": ("gn", "lqt"), "target_following": ("gn", "lqt", "vm", "gc")}
+
+
+@dataclass(frozen=True, order=True)
+class RunSpec:
+    """One simulated run.
+
+    Attributes:
+        task: "center_reaching" or "target_following".
+        updater: phase updater name, or "gc".
+        user: user index in the population.
+        hand: "dominant" or "non_dominant".
+        repetition: 0-based repetition index.
+        seed: seed of this run (env noise and operator noise).
+        duration: simulated duration [s].
+        operator: "scripted" (or "ppo", learned operators).
+    """
+
+    task: str
+    updater: str
+    user: int
+    hand: str
+    repetition: int
+    seed: int
+    duration: float
+    operator: str = "scripted"
+
+    @property
+    def run_id(self) -> str:
+        """File-name-safe unique name."""
+        return (f"{self.task}-{self.updater}-{self.operator}-u{self.user:02d}-{self.hand}"
+                f"-r{self.repetition}-s{self.seed}-{self.duration:g}s")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """A sweep definition (see the module docstring)."""
+
+    name: str
+    n_users: int
+    reaching_novices: int
+    reaching_experts: int
+    following_users: tuple[int, ...]
+    reaching_duration: float
+    following_duration: float
+    following_hands: tuple[str, ...]
+    repetitions: int = 1
+
+    def reaching_users(self, population: tuple) -> tuple[int, ...]:
+        """The first novices and experts of ``population`` (the paper: 2 novices, 1 expert)."""
+        novices = [u.user_id for u in population if u.expertise == "novice"][: self.reaching_novices]
+        experts = [u.user_id for u in population if u.expertise == "expert"][: self.reaching_experts]
+        return tuple(sorted(novices + experts))
+
+    def runs(self, population: tuple, seed: int, updaters: tuple[str, ...] | None = None,
+             operator: str = "scripted") -> list[RunSpec]:  # fmt: skip
+        """Every run of the protocol; run seeds derive from ``seed`` and the run's place."""
+        specs = []
+        for task, users, duration, hands in (
+            ("center_reaching", self.reaching_users(population), self.reaching_duration, ("dominant",)),
+            ("target_following", self.following_users, self.following_duration, self.following_hands),
+        ):
+            for updater in TASK_UPDATERS[task]:
+                if updaters is not None and updater not in updaters:
+                    continue
+                for user in users:
+                    for h, hand in enumerate(hands):
+                        for rep in range(self.repetitions):
+                            run_seed = seed * 100_000 + user * 1_000 + h * 100 + rep * 10 + (task == "target_following")
+                            specs.append(RunSpec(task, updater, user, hand, rep, run_seed, duration, operator))
+        return specs
+
+    def override(self, max_users: int | None = None, duration: float | None = None) -> Protocol:
+        """A smaller variant: the first ``max_users`` users of each task, shorter runs."""
+        out = self
+        if max_users is not None:
+            if max_users < 1:
+                raise VFError(f"max_users must be >= 1, got {max_users}")
+            novices = min(out.reaching_novices, max_users)
+            out = replace(out, reaching_novices=novices, reaching_experts=min(out.reaching_experts, max_users - novices),
+                          following_users=out.following_users[:max_users])  # fmt: skip
+        if duration is not None:
+            if not duration > 0:
+                raise VFError(f"duration must be > 0, got {duration}")
+            out = replace(out, reaching_duration=duration, following_duration=duration)
+        return out
+
+
+PROTOCOLS = {
+    "paper": Protocol("paper", n_users=10, reaching_novices=2, reaching_experts=1, following_users=tuple(range(10)),
+                      reaching_duration=60.0, following_duration=50.0,
+                      following_hands=("dominant", "non_dominant")),  # fmt: skip
+    "quick": Protocol("quick", n_users=10, reaching_novices=1, reaching_experts=1, following_users=(0, 1, 2, 3),
+                      reaching_duration=30.0, following_duration=50.0, following_hands=("dominant",)),  # fmt: skip
+}

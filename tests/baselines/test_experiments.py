@@ -1,0 +1,115 @@
+"""The runner (resume, atomicity) and vf-report (files, schema, bad arguments)."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from baselines.experiments import PROTOCOLS, RunSpec, load_results, run_sweep
+from baselines.experiments.cli import main as vf_report
+from baselines.experiments.runner import LOG_FIELDS, load_log
+from baselines.profiles import sample_population
+
+
+def _tiny_specs(seed=0):
+    protocol = PROTOCOLS["quick"].override(max_users=1, duration=0.6)
+    return protocol.runs(sample_population(seed), seed, updaters=("gn", "gc"))
+
+
+def test_protocols_have_the_papers_runs():
+    pop = sample_population(0)
+    paper = PROTOCOLS["paper"].runs(pop, 0)
+    reaching = [s for s in paper if s.task == "center_reaching"]
+    following = [s for s in paper if s.task == "target_following"]
+    assert len(reaching) == 6 and {s.updater for s in reaching} == {"gn", "lqt"}
+    assert len({s.user for s in reaching}) == 3
+    assert sum(pop[u].expertise == "novice" for u in {s.user for s in reaching}) == 2
+    assert len(following) == 80 and {s.updater for s in following} == {"gn", "lqt", "vm", "gc"}
+    assert all(s.duration == 50.0 for s in following) and all(s.duration == 60.0 for s in reaching)
+    assert len({s.run_id for s in paper}) == len(paper) and len({s.seed for s in paper}) > 1
+
+
+def test_sweep_resumes_after_an_interruption_without_duplicates(tmp_path):
+    specs = _tiny_specs()
+    assert len(specs) == 3  # reaching: gn; following: gn, gc
+
+    def stop_after_first(row):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(specs, tmp_path, 0, workers=1, progress=False, on_done=stop_after_first)
+    assert len(load_results(tmp_path)) == 1
+    # A crash between the two writes of a run: its log exists, its row does not; and a stale temporary file.
+    victim = specs[1].run_id
+    (tmp_path / "runs" / f"{victim}.npz").write_bytes(b"half a file")
+    (tmp_path / "runs" / f".{victim}.json.abc.tmp").write_text("{")
+    rows = run_sweep(specs, tmp_path, 0, workers=1, progress=False)
+    assert sorted(r["run_id"] for r in rows) == sorted(s.run_id for s in specs)
+    assert not list((tmp_path / "runs").glob(".*.tmp"))
+    with open(tmp_path / "results.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == len(specs) and len({r["run_id"] for r in table}) == len(specs)
+    log = load_log(tmp_path / "runs" / f"{victim}.npz")  # rewritten, readable
+    assert set(log) == set(LOG_FIELDS) and log["x"].shape == (600, 3)
+    # A third call finds everything done and runs nothing.
+    calls = []
+    run_sweep(specs, tmp_path, 0, workers=1, progress=False, on_done=calls.append)
+    assert calls == []
+
+
+def test_parallel_sweep_matches_the_serial_one(tmp_path):
+    specs = _tiny_specs()[:2]
+    serial = run_sweep(specs, tmp_path / "a", 0, workers=1, progress=False)
+    parallel = run_sweep(specs, tmp_path / "b", 0, workers=2, progress=False)
+    for a, b in zip(serial, parallel):
+        for key in ("error_cm", "force_N", "simulated_s"):
+            assert a[key] == b[key]
+
+
+def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
+    out = tmp_path / "report"
+    code = vf_report(["--out", str(out), "--users", "1", "--duration", "1.0", "--workers", "1", "--no-progress"])
+    assert code == 0
+    for name in ("report.md", "summary.json", "results.csv", "fig5_center_reaching.png", "fig6_target_following.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["protocol"] == "quick" and summary["seed"] == 0
+    assert set(summary["target_following"]) == {"gn", "lqt", "vm", "gc"}
+    for upd, entry in summary["target_following"].items():
+        assert set(entry) == {"error_cm", "dsj_s", "dsj_s_integral", "dsj_x", "dsj_x_integral", "force_N",
+                              "holding_force_N", "n_runs"}  # fmt: skip
+        assert entry["n_runs"] == 1
+        for key in ("error_cm", "dsj_x", "force_N", "holding_force_N"):
+            assert set(entry[key]) == {"mean", "std"} and np.isfinite(entry[key]["mean"])
+        assert (entry["dsj_s"]["mean"] is None) == (upd == "gc")
+    assert set(summary["center_reaching"]) == {"gn", "lqt"}
+    for entry in summary["center_reaching"].values():
+        assert set(entry) == {"force_rate_abs", "force_rate_angle", "near_centre_s", "n_runs"}
+        for key in ("force_rate_abs", "force_rate_angle"):
+            assert set(entry[key]) == {"median", "q1", "q3", "p95"}
+    report = (out / "report.md").read_text()
+    assert "Table I" in report and "Commit:" in report and "holds" in report
+    pd = pytest.importorskip("pandas")
+    assert len(pd.read_csv(out / "results.csv")) == 6
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["--protocol", "huge"], ["--updaters", "gn,newton"], ["--workers", "0"], ["--users", "0"],
+     ["--duration", "-1"], ["--seed", "abc"], ["--bogus"]],  # fmt: skip
+)
+def test_bad_arguments_exit_nonzero_with_one_line(args, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "baselines.experiments.cli", "--out", str(tmp_path), *args],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode != 0
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "error" in lines[0], proc.stderr
+
+
+def test_run_spec_ids_are_unique_and_safe():
+    spec = RunSpec("target_following", "lqt", 3, "non_dominant", 1, 123, 50.0)
+    assert spec.run_id == "target_following-lqt-scripted-u03-non_dominant-r1-s123-50s"
+    assert "/" not in spec.run_id
