@@ -41,6 +41,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--updaters", default=",".join(ALL_UPDATERS),
                    help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: all)")  # fmt: skip
+    p.add_argument("--reference", default="static", choices=("static", "moving"),
+                   help="admittance form: static = eq. 17 as printed (default); moving = relative to μ̇, μ̈ (eq. 4)")  # fmt: skip
     p.add_argument("--users", type=int, default=None, help="use only the first N users per task (a smaller sweep)")
     p.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -61,13 +63,14 @@ def main(argv: list[str] | None = None) -> int:
             raise VFError(f"--workers must be >= 1, got {args.workers}")
         protocol = PROTOCOLS[args.protocol].override(args.users, args.duration)
         population = sample_population(args.seed, n=protocol.n_users)
-        specs = protocol.runs(population, args.seed, updaters)
+        specs = protocol.runs(population, args.seed, updaters, reference=args.reference)
         if not specs:
             raise VFError("the selection leaves no runs")
         config = {
             "protocol": protocol.__dict__,
             "seed": args.seed,
             "updaters": updaters,
+            "reference": args.reference,
             "runs": len(specs),
             "population": [{"user": u.user_id, "expertise": u.expertise, "dominant_hand": u.dominant_hand}
                            for u in population],  # fmt: skip
@@ -78,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
                          progress=not args.no_progress)  # fmt: skip
         config["sweep_wall_s"] = round(time.perf_counter() - start, 1)
         config["workers"] = args.workers or os.cpu_count()
-        write_report(rows, args.out, protocol=args.protocol, seed=args.seed, config=config,
+        write_report(rows, args.out, protocol=args.protocol, seed=args.seed, config=config, reference=args.reference,
                      figures=not args.no_figures)  # fmt: skip
     except (VFError, RuntimeError) as exc:
         print(f"vf-report: error: {str(exc).splitlines()[0]}", file=sys.stderr)

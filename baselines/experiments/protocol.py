@@ -34,6 +34,8 @@ class RunSpec:
         seed: seed of this run (env noise and operator noise).
         duration: simulated duration [s].
         operator: "scripted" (or "ppo", learned operators).
+        reference: admittance form, "static" (eq. 17 as printed) or "moving"
+            (relative to μ̇, μ̈ of eq. 4).
     """
 
     task: str
@@ -44,12 +46,14 @@ class RunSpec:
     seed: int
     duration: float
     operator: str = "scripted"
+    reference: str = "static"
 
     @property
     def run_id(self) -> str:
         """File-name-safe unique name."""
+        suffix = "" if self.reference == "static" else f"-{self.reference}"
         return (f"{self.task}-{self.updater}-{self.operator}-u{self.user:02d}-{self.hand}"
-                f"-r{self.repetition}-s{self.seed}-{self.duration:g}s")  # fmt: skip
+                f"-r{self.repetition}-s{self.seed}-{self.duration:g}s{suffix}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,7 @@ class Protocol:
         return tuple(sorted(novices + experts))
 
     def runs(self, population: tuple, seed: int, updaters: tuple[str, ...] | None = None,
-             operator: str = "scripted") -> list[RunSpec]:  # fmt: skip
+             operator: str = "scripted", reference: str = "static") -> list[RunSpec]:  # fmt: skip
         """Every run of the protocol; run seeds derive from ``seed`` and the run's place."""
         specs = []
         for task, users, duration, hands in (
@@ -87,7 +91,8 @@ class Protocol:
                     for h, hand in enumerate(hands):
                         for rep in range(self.repetitions):
                             run_seed = seed * 100_000 + user * 1_000 + h * 100 + rep * 10 + (task == "target_following")
-                            specs.append(RunSpec(task, updater, user, hand, rep, run_seed, duration, operator))
+                            specs.append(RunSpec(task, updater, user, hand, rep, run_seed, duration, operator,
+                                                 reference))  # fmt: skip
         return specs
 
     def override(self, max_users: int | None = None, duration: float | None = None) -> Protocol:

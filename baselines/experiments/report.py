@@ -136,12 +136,14 @@ def _checks(summary: dict[str, Any]) -> list[tuple[str, bool, str, str]]:
         why = []
         if v["lqt"] >= v["gn"]:
             lag = m("lqt", "error_cm")
-            why.append("LQT is not below GN: with eq. 17 as printed (the default), μ(s) reaches the EE only "
+            why.append("LQT is not below GN: with eq. 17 as printed (the default form), μ(s) reaches the EE only "
                        "through the spring K(μ̂ - μ) filtered by the admittance, so a smoother s barely shows "
                        "in x, which is dominated by the operator's tremor and motor noise acting on the light "
                        "admittance mass (1.5 kg); the LQT phase also lags the EE (see the phase lag), so the "
                        "spring resists the user along the tangent -- more force, more signal-dependent noise"
-                       + (f" (LQT ‖e‖ {lag:.2f} cm)" if lag else ""))  # fmt: skip
+                       + (f" (LQT ‖e‖ {lag:.2f} cm)" if lag else "")
+                       + ". The paper's explanation (GN's rough ṡ, s̈ make μ̇, μ̈ rough, eq. 4) needs μ̇ and μ̈ "
+                       "in the admittance: the relative form (`--reference moving`) lets them in")  # fmt: skip
         if v["lqt"] >= v["gc"]:
             why.append("LQT is not below GC: without a fixture the same hand forces act on the robot's own, "
                        "larger apparent inertia, so x is smoother; the simulated users are as skilled without a "
@@ -221,13 +223,15 @@ def _figure5(cr_rows, runs_dir: Path, path: Path) -> None:
         c = _COLOURS.get(upd)
         ax_path.plot(x[:, 0], x[:, 1], color=c, lw=1, label=f"x {upd.upper()} (6 s, user {sel[0]['user']})")
         ax_mod.plot(t, np.linalg.norm(f, axis=1), color=c, lw=1, label=upd.upper())
-        angle = np.where(np.linalg.norm(f, axis=1) >= 1.0, np.arctan2(f[:, 1], f[:, 0]), np.nan)
+        inward = np.arctan2(*(goal - arc.position(arc.length / 2))[1::-1])  # the direction arc -> centre
+        angle = np.angle(np.exp(1j * (np.arctan2(f[:, 1], f[:, 0]) - inward)))
+        angle = np.where(np.linalg.norm(f, axis=1) >= 1.0, angle, np.nan)
         ax_ang.plot(t, angle, color=c, lw=1, label=upd.upper())
     ax_path.set_aspect("equal")
     ax_path.set_title("(b) EE near the osculating centre")
     ax_path.legend(fontsize=7)
     ax_mod.set_title("(c) |F| [N]")
-    ax_ang.set_title("(c) ∠F in the plane [rad] (where |F| >= 1 N)")
+    ax_ang.set_title("(c) ∠F from the inward normal [rad] (|F| >= 1 N)")
     for ax in (ax_mod, ax_ang):
         ax.set_xlabel("t [s]")
         ax.legend(fontsize=8)
@@ -334,7 +338,7 @@ def _commit() -> str:
 
 
 def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: int, config: dict[str, Any],
-                 figures: bool = True) -> dict[str, Any]:  # fmt: skip
+                 figures: bool = True, reference: str = "static") -> dict[str, Any]:  # fmt: skip
     """Write report.md, summary.json and (optionally) the figures under ``out``; return the summary."""
     out = Path(out)
     runs_dir = out / "runs"
@@ -349,7 +353,8 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
         if tf_rows:
             _figure6(tf_rows, runs_dir, out / "fig6_target_following.png")
     lines = [f"# Phase-updater comparison — protocol `{protocol}`, seed {seed}", ""]
-    lines += ["Simulated Panda under admittance guidance (eq. 17 as printed), scripted operators "
+    form = "eq. 17 as printed" if reference == "static" else "the relative form M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + K(μ̂-μ) = F"
+    lines += [f"Simulated Panda under admittance guidance ({form}), scripted operators "
               "(`baselines.scripted`), the same user profiles for every updater.", ""]  # fmt: skip
     tf = summary["target_following"]
     if tf:

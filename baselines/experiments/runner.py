@@ -74,7 +74,7 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     profile = user.profile(spec.hand)
     t0 = time.perf_counter()
     env = gym.make(ENV_IDS[spec.task], updater=spec.updater, operator_profile=profile.arm, record=True,
-                   sensor_noise=SENSOR_NOISE, max_episode_steps=10**9)  # fmt: skip
+                   sensor_noise=SENSOR_NOISE, reference=spec.reference, max_episode_steps=10**9)  # fmt: skip
     operator = _make_operator(spec, env, profile)
     base = env.unwrapped
     steps = int(round(spec.duration / base.agent_dt))
@@ -91,7 +91,8 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     record = base.recording()
     row = {
         "run_id": spec.run_id,
-        **{k: getattr(spec, k) for k in ("task", "updater", "operator", "user", "hand", "repetition", "seed", "duration")},
+        **{k: getattr(spec, k) for k in ("task", "updater", "operator", "reference", "user", "hand", "repetition", "seed",
+                                         "duration")},  # fmt: skip
         "expertise": user.expertise,
         "hand_side": profile.hand,
         "failure": failure,
