@@ -114,7 +114,8 @@ class OperatorProfile:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
                 raise VFError(f"{f.name} must be a finite number >= 0, got {value!r}")
-        for name in ("stiffness", "crossover", "replan_period", "reach_duration", "drift_time", "max_force_rate"):
+        for name in ("stiffness", "crossover", "replan_period", "reach_duration", "drift_time", "max_force_rate",
+                     "tremor_frequency"):  # fmt: skip
             if getattr(self, name) <= 0:
                 raise VFError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if self.prediction_gain > 1.0:

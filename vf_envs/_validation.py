@@ -92,6 +92,21 @@ def nonnegative_weights(name: str, value: Any) -> np.ndarray:
     return arr
 
 
+def times_array(times: Any, n: int) -> np.ndarray:
+    """Validate time stamps of ``n`` samples: shape (n,), finite, non-decreasing (a fresh copy)."""
+    try:
+        arr = np.array(times, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise VFError(f"times must be an ({n},) array of numbers") from exc
+    if arr.shape != (n,):
+        raise VFError(f"times must have shape ({n},), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise VFError("times contains NaN or inf")
+    if (np.diff(arr) < 0).any():
+        raise VFError(f"times must be non-decreasing (first decrease at index {int(np.argmax(np.diff(arr) < 0)) + 1})")
+    return arr
+
+
 def points_array(points: Any, name: str = "points") -> np.ndarray:
     """Validate a polyline: (n, 2) or (n, 3), finite; 2-D is lifted to z = 0.
 

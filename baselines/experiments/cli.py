@@ -14,7 +14,7 @@ from pathlib import Path
 
 from baselines.experiments.protocol import PROTOCOLS, TASK_UPDATERS
 from baselines.experiments.report import write_report
-from baselines.experiments.runner import run_sweep
+from baselines.experiments.runner import load_results, run_sweep
 from baselines.profiles import sample_population
 from vf_envs import VFError
 
@@ -41,6 +41,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--updaters", default=",".join(ALL_UPDATERS),
                    help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: all)")  # fmt: skip
+    p.add_argument("--operator", default="scripted", choices=("scripted", "ppo", "both"),
+                   help="simulated users: scripted human models, the shipped PPO policies, or both (default scripted)")  # fmt: skip
     p.add_argument("--reference", default="static", choices=("static", "moving"),
                    help="admittance form: static = eq. 17 as printed (default); moving = relative to μ̇, μ̈ (eq. 4)")  # fmt: skip
     p.add_argument("--users", type=int, default=None, help="use only the first N users per task (a smaller sweep)")
@@ -63,7 +65,9 @@ def main(argv: list[str] | None = None) -> int:
             raise VFError(f"--workers must be >= 1, got {args.workers}")
         protocol = PROTOCOLS[args.protocol].override(args.users, args.duration)
         population = sample_population(args.seed, n=protocol.n_users)
-        specs = protocol.runs(population, args.seed, updaters, reference=args.reference)
+        kinds = ("scripted", "ppo") if args.operator == "both" else (args.operator,)
+        specs = [s for kind in kinds for s in protocol.runs(population, args.seed, updaters, operator=kind,
+                                                            reference=args.reference)]  # fmt: skip
         if not specs:
             raise VFError("the selection leaves no runs")
         config = {
@@ -71,21 +75,36 @@ def main(argv: list[str] | None = None) -> int:
             "seed": args.seed,
             "updaters": updaters,
             "reference": args.reference,
+            "operator": args.operator,
             "runs": len(specs),
             "population": [{"user": u.user_id, "expertise": u.expertise, "dominant_hand": u.dominant_hand}
                            for u in population],  # fmt: skip
         }
         args.out.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
-        rows = run_sweep(specs, args.out, args.seed, n_users=protocol.n_users, workers=args.workers,
-                         progress=not args.no_progress)  # fmt: skip
+        failed = None
+        try:
+            rows = run_sweep(specs, args.out, args.seed, n_users=protocol.n_users, workers=args.workers,
+                             progress=not args.no_progress)  # fmt: skip
+        except RuntimeError as exc:  # some runs raised: report on the others, then say which failed
+            failed = str(exc)
+            ids = {s.run_id for s in specs}
+            rows = [r for r in load_results(args.out) if r["run_id"] in ids]
+            if not rows:
+                raise
         config["sweep_wall_s"] = round(time.perf_counter() - start, 1)
         config["workers"] = args.workers or os.cpu_count()
         write_report(rows, args.out, protocol=args.protocol, seed=args.seed, config=config, reference=args.reference,
                      figures=not args.no_figures)  # fmt: skip
-    except (VFError, RuntimeError) as exc:
-        print(f"vf-report: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        if failed:
+            print(f"vf-report: wrote a report on {len(rows)} of {len(specs)} runs; {failed}", file=sys.stderr)
+            return 1
+    except VFError as exc:
+        print(f"vf-report: error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:
+        print(f"vf-report: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("vf-report: interrupted; finished runs are kept, re-run the same command to resume", file=sys.stderr)
         return 130

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments.runner import NEAR_CENTRE, load_log
-from vf_envs._io import atomic_write
+from vf_envs._io import atomic_write, json_safe
 from vf_envs.curves import library
 from vf_envs.metrics import force_rates, rate_stats
 
@@ -61,13 +61,16 @@ def _mean_std(values: Sequence[float]) -> dict[str, float | None]:
 
 
 def _pooled(rows: list[dict[str, Any]], mean_key: str, std_key: str) -> dict[str, float | None]:
-    """Mean ± std over all samples of equally long runs, from per-run means and stds."""
+    """Mean ± std over all samples of the runs, from per-run means and stds (weighted by run length)."""
+    rows = [r for r in rows if r.get(mean_key) is not None and r.get(std_key) is not None
+            and np.isfinite(r[mean_key]) and np.isfinite(r[std_key])]  # fmt: skip
+    weights = np.array([r.get("simulated_s", 1.0) or 1.0 for r in rows], dtype=float)
     means = np.array([r[mean_key] for r in rows], dtype=float)
     stds = np.array([r[std_key] for r in rows], dtype=float)
     if means.size == 0:
         return {"mean": None, "std": None}
-    grand = float(means.mean())
-    var = float(np.mean(stds**2 + means**2) - grand**2)
+    grand = float(np.average(means, weights=weights))
+    var = float(np.average(stds**2 + means**2, weights=weights) - grand**2)
     return {"mean": grand, "std": math.sqrt(max(var, 0.0))}
 
 
@@ -337,28 +340,13 @@ def _commit() -> str:
         return "unknown (not a git checkout)"
 
 
-def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: int, config: dict[str, Any],
-                 figures: bool = True, reference: str = "static") -> dict[str, Any]:  # fmt: skip
-    """Write report.md, summary.json and (optionally) the figures under ``out``; return the summary."""
-    out = Path(out)
-    runs_dir = out / "runs"
-    summary = summarize(rows, runs_dir, protocol, seed)
-    with atomic_write(out / "summary.json") as fh:
-        json.dump(summary, fh, indent=2, allow_nan=False, default=lambda v: None)
+def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) -> list[str]:
+    """Table I analogue, center-reaching table and the checks, for one operator kind."""
     tf_rows = [r for r in rows if r["task"] == "target_following"]
-    cr_rows = [r for r in rows if r["task"] == "center_reaching"]
-    if figures:
-        if cr_rows:
-            _figure5(cr_rows, runs_dir, out / "fig5_center_reaching.png")
-        if tf_rows:
-            _figure6(tf_rows, runs_dir, out / "fig6_target_following.png")
-    lines = [f"# Phase-updater comparison — protocol `{protocol}`, seed {seed}", ""]
-    form = "eq. 17 as printed" if reference == "static" else "the relative form M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + K(μ̂-μ) = F"
-    lines += [f"Simulated Panda under admittance guidance ({form}), scripted operators "
-              "(`baselines.scripted`), the same user profiles for every updater.", ""]  # fmt: skip
+    lines: list[str] = []
     tf = summary["target_following"]
     if tf:
-        lines += ["## Target following (Table I analogue)", "",
+        lines += [f"## Target following (Table I analogue), {kind} operators", "",
                   "| updater | runs | ‖e‖ [cm] | paper ‖e‖ | DSJ(s) | paper DSJ(s) | DSJ(ẍ) | paper DSJ(ẍ) | "
                   "DSJ(s) integral | DSJ(ẍ) integral | ‖F‖ [N] | holding [N] | phase lag [mm] |",
                   "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -375,7 +363,7 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
                   "Phase lag: mean of s*(x) - s, the exact nearest point minus the updater's phase.", ""]  # fmt: skip
     cr = summary["center_reaching"]
     if cr:
-        lines += ["## Center reaching (Fig. 5d-e analogue)", "",
+        lines += [f"## Center reaching (Fig. 5d-e analogue), {kind} operators", "",
                   "| updater | runs | \\|d\\|F\\|/dt\\| median [q1, q3], p95 [N/s] | d∠F/dt median [q1, q3], p95 [rad/s] | "
                   "time within 5 mm of the centre [s/run] |", "|---|---|---|---|---|"]  # fmt: skip
         for upd, e in cr.items():
@@ -384,18 +372,73 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
                          f"{b['median']:.2f} [{b['q1']:.2f}, {b['q3']:.2f}], {b['p95']:.1f} | {e['near_centre_s']:.2f} |")  # fmt: skip
         lines += ["", "Forces low-passed (zero-phase Butterworth, 20 Hz) before differencing; direction rate "
                   "atan2(|F_k × F_k-1|, F_k·F_k-1)/Δt, masked where |F| < 1 N; all samples of all runs pooled.", ""]  # fmt: skip
-    lines += ["## What the paper reports, and whether it comes out here", ""]
+    lines += [f"## What the paper reports, and whether it comes out here ({kind} operators)", ""]
     for claim, ok, measured, analysis in _checks(summary):
         verdict = "holds" if ok else "**does not hold**"
         lines.append(f"- {claim}: {verdict} — {measured}.")
         if not ok:
             lines.append(f"  Analysis: {analysis}")
-    failures = [r for r in rows if r.get("failure")]
-    lines += ["", f"Runs with a failure (physics or workspace): {len(failures)} of {len(rows)}."]
-    lines += [f"- {r['run_id']}: {r['failure']}" for r in failures]
+    return lines + [""]
+
+
+def _side_by_side(summaries: dict[str, dict[str, Any]]) -> list[str]:
+    kinds = list(summaries)
+    head = "| updater | " + " | ".join(f"{m} ({k})" for m in ("‖e‖ [cm]", "DSJ(s)", "DSJ(ẍ)") for k in kinds) + " |"
+    lines = ["## Operator kinds side by side (target following)", "", head, "|---|" + "---|" * (3 * len(kinds))]
+    updaters = _sorted_updaters(u for s in summaries.values() for u in s["target_following"])
+    for upd in updaters:
+        cells = [_fmt(summaries[k]["target_following"].get(upd, {}).get(m), ".2f" if m == "error_cm" else ".3g")
+                 for m in ("error_cm", "dsj_s", "dsj_x") for k in kinds]  # fmt: skip
+        lines.append(f"| {upd.upper()} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: int, config: dict[str, Any],
+                 figures: bool = True, reference: str = "static") -> dict[str, Any]:  # fmt: skip
+    """Write report.md, summary.json and (optionally) the figures under ``out``; return the summary.
+
+    With runs of several operator kinds (scripted, ppo), each gets its own
+    tables and figures; the top-level summary is the scripted one (or the
+    only kind), and ``summary["operators"]`` holds one summary per kind.
+    """
+    out = Path(out)
+    runs_dir = out / "runs"
+    if not rows:
+        raise ValueError("no finished runs to report on")
+    kinds = sorted({r.get("operator", "scripted") for r in rows}, key=lambda k: (k != "scripted", k))
+    by_kind = {k: [r for r in rows if r.get("operator", "scripted") == k] for k in kinds}
+    summaries = {k: summarize(by_kind[k], runs_dir, protocol, seed) for k in kinds}
+    summary = dict(summaries[kinds[0]])
+    summary["operator"] = kinds[0]
+    summary["operators"] = {k: {key: s[key] for key in ("target_following", "center_reaching")}
+                            for k, s in summaries.items()}  # fmt: skip
+    with atomic_write(out / "summary.json") as fh:
+        json.dump(json_safe(summary), fh, indent=2, allow_nan=False)
+    figure_names = []
     if figures:
-        lines += ["", "## Figures", "", "![Fig. 5 analogue](fig5_center_reaching.png)", "",
-                  "![Fig. 6 analogue](fig6_target_following.png)"]  # fmt: skip
+        for k in kinds:
+            suffix = "" if k == kinds[0] else f"_{k}"
+            cr_rows = [r for r in by_kind[k] if r["task"] == "center_reaching"]
+            tf_rows = [r for r in by_kind[k] if r["task"] == "target_following"]
+            if cr_rows:
+                figure_names.append((f"Fig. 5 analogue ({k})", f"fig5_center_reaching{suffix}.png"))
+                _figure5(cr_rows, runs_dir, out / figure_names[-1][1])
+            if tf_rows:
+                figure_names.append((f"Fig. 6 analogue ({k})", f"fig6_target_following{suffix}.png"))
+                _figure6(tf_rows, runs_dir, out / figure_names[-1][1])
+    lines = [f"# Phase-updater comparison — protocol `{protocol}`, seed {seed}", ""]
+    form = "eq. 17 as printed" if reference == "static" else "the relative form M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + K(μ̂-μ) = F"
+    lines += [f"Simulated Panda under admittance guidance ({form}); operators: {', '.join(kinds)} "
+              "(scripted: `baselines.scripted`; ppo: `baselines.ppo`), the same operators for every updater.", ""]  # fmt: skip
+    if len(kinds) > 1:
+        lines += _side_by_side(summaries)
+    for k in kinds:
+        lines += _sections(summaries[k], by_kind[k], k)
+    failures = [r for r in rows if r.get("failure")]
+    lines += [f"Runs with a failure (physics or workspace): {len(failures)} of {len(rows)}."]
+    lines += [f"- {r['run_id']}: {r['failure']}" for r in failures]
+    if figure_names:
+        lines += ["", "## Figures", ""] + [f"![{title}]({name})\n" for title, name in figure_names]
     lines += ["", "## Configuration", "", "```json", json.dumps(config, indent=2, default=str), "```", "",
               f"Versions: {_versions()}.", "", f"Commit: {_commit()}.", ""]  # fmt: skip
     with atomic_write(out / "report.md") as fh:

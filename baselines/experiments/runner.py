@@ -31,7 +31,7 @@ from baselines.experiments.protocol import RunSpec
 from baselines.profiles import sample_population
 from baselines.scripted import make_scripted_operator
 from vf_envs import VFError
-from vf_envs._io import atomic_write
+from vf_envs._io import atomic_write, json_safe
 from vf_envs.metrics import dimensionless_squared_jerk, force_rates, holding_force, rate_stats
 
 __all__ = ["LOG_FIELDS", "SENSOR_NOISE", "execute_run", "load_log", "load_results", "run_metrics", "run_sweep"]
@@ -56,7 +56,7 @@ def _make_operator(spec: RunSpec, env: gym.Env, profile: Any) -> Any:
     if spec.operator == "ppo":
         from baselines import load_operator
 
-        return load_operator(spec.task, kind="ppo")
+        return load_operator(spec.task, kind="ppo", seed=spec.seed + 1)
     raise VFError(f"unknown operator kind {spec.operator!r}; use 'scripted' or 'ppo'")
 
 
@@ -75,20 +75,23 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     t0 = time.perf_counter()
     env = gym.make(ENV_IDS[spec.task], updater=spec.updater, operator_profile=profile.arm, record=True,
                    sensor_noise=SENSOR_NOISE, reference=spec.reference, max_episode_steps=10**9)  # fmt: skip
-    operator = _make_operator(spec, env, profile)
-    base = env.unwrapped
-    steps = int(round(spec.duration / base.agent_dt))
-    obs, _ = env.reset(seed=spec.seed)
-    failure, iterations = "", []
-    for _ in range(steps):
-        action, _ = operator.predict(obs, deterministic=True)
-        obs, _, terminated, _, info = env.step(action)
-        if "diagnostics" in info:
-            iterations.append(info["diagnostics"]["iterations"])
-        if terminated:
-            failure = info.get("failure", "terminated")
-            break
-    record = base.recording()
+    try:
+        operator = _make_operator(spec, env, profile)
+        base = env.unwrapped
+        steps = int(round(spec.duration / base.agent_dt))
+        obs, _ = env.reset(seed=spec.seed)
+        failure, iterations = "", []
+        for _ in range(steps):
+            action, _ = operator.predict(obs, deterministic=True)
+            obs, _, terminated, _, info = env.step(action)
+            if "diagnostics" in info:
+                iterations.append(info["diagnostics"]["iterations"])
+            if terminated:
+                failure = info.get("failure", "terminated")
+                break
+        record = base.recording()
+    finally:
+        env.close()
     row = {
         "run_id": spec.run_id,
         **{k: getattr(spec, k) for k in ("task", "updater", "operator", "reference", "user", "hand", "repetition", "seed",
@@ -100,15 +103,14 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
         "wall_s": time.perf_counter() - t0,
         "mean_iterations": float(np.mean(iterations)) if iterations else math.nan,
     }
-    row.update(run_metrics(spec.task, record, base.curve, base.physics_dt, spec.duration, goal=base.target))
-    env.close()
+    row.update(run_metrics(spec.task, record, base.curve, base.physics_dt, goal=base.target))
     # Positions and the phase stay float64 (third differences of float32 would be
     # rounding noise: ~1e3 m/s³ at 1 kHz); the rest is stored as float32.
     log = {k: np.asarray(record[k], dtype=np.float64 if k in _EXACT_FIELDS else np.float32) for k in LOG_FIELDS}
     return log, row
 
 
-def run_metrics(task: str, log: dict[str, np.ndarray], curve: Any, dt: float, duration: float,
+def run_metrics(task: str, log: dict[str, np.ndarray], curve: Any, dt: float,
                 goal: np.ndarray | None = None) -> dict[str, float]:  # fmt: skip
     """Per-run metrics (DESIGN §6) from a log; units in the names (cm, N, N/s, rad/s, s, mm)."""
     x = log["x"].astype(np.float64)
@@ -121,10 +123,11 @@ def run_metrics(task: str, log: dict[str, np.ndarray], curve: Any, dt: float, du
     has_phase = bool(np.isfinite(s).all())
     if task == "target_following":
         length = curve.length
-        out["dsj_s"] = dimensionless_squared_jerk(s, dt, length, form="sum", duration=duration) if has_phase else math.nan
-        out["dsj_s_integral"] = dimensionless_squared_jerk(s, dt, length, duration=duration) if has_phase else math.nan
-        out["dsj_x"] = dimensionless_squared_jerk(x, dt, length, form="sum", duration=duration, smoothing_window=DSJ_WINDOW)
-        out["dsj_x_integral"] = dimensionless_squared_jerk(x, dt, length, duration=duration, smoothing_window=DSJ_WINDOW)
+        # τ = T⁵/L² with T the simulated length of this run (shorter if it ended early).
+        out["dsj_s"] = dimensionless_squared_jerk(s, dt, length, form="sum") if has_phase else math.nan
+        out["dsj_s_integral"] = dimensionless_squared_jerk(s, dt, length) if has_phase else math.nan
+        out["dsj_x"] = dimensionless_squared_jerk(x, dt, length, form="sum", smoothing_window=DSJ_WINDOW)
+        out["dsj_x_integral"] = dimensionless_squared_jerk(x, dt, length, smoothing_window=DSJ_WINDOW)
         # Tangent of the fixture's own phase; for GC (no phase) the nearest point's. At 100 Hz.
         idx = np.arange(0, len(x), 10)
         s_near = np.array([curve.closest(x[i]).s for i in idx])
@@ -154,7 +157,7 @@ def _save_run(runs_dir: Path, log: dict[str, np.ndarray], row: dict[str, Any]) -
     with atomic_write(runs_dir / f"{row['run_id']}.npz", "wb") as fh:
         np.savez_compressed(fh, **log)
     with atomic_write(runs_dir / f"{row['run_id']}.json") as fh:  # last: marks the run as done
-        json.dump(row, fh, indent=1, default=float)
+        json.dump(json_safe(row), fh, indent=1, allow_nan=False)
 
 
 def _work(spec: RunSpec, population_seed: int, n_users: int, runs_dir: str) -> dict[str, Any]:
@@ -163,10 +166,20 @@ def _work(spec: RunSpec, population_seed: int, n_users: int, runs_dir: str) -> d
     return row
 
 
+def _log_ok(path: Path) -> bool:
+    try:
+        with np.load(path) as data:
+            return set(LOG_FIELDS) <= set(data.files)
+    except (OSError, ValueError, EOFError):  # missing, truncated, not a zip
+        return False
+
+
 def load_results(out: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Rows of every finished run under ``out/runs``, sorted by run id."""
+    """Rows of every finished run under ``out/runs`` (row and readable log), sorted by run id."""
     runs_dir = Path(out) / "runs"
-    rows = [json.loads(p.read_text()) for p in sorted(runs_dir.glob("*.json"))] if runs_dir.is_dir() else []
+    if not runs_dir.is_dir():
+        return []
+    rows = [json.loads(p.read_text()) for p in sorted(runs_dir.glob("*.json")) if _log_ok(p.with_suffix(".npz"))]
     return sorted(rows, key=lambda r: r["run_id"])
 
 
@@ -232,7 +245,12 @@ def run_sweep(
     try:
         if workers == 1 or len(pending) <= 1:
             for spec in pending:
-                finished(_work(spec, population_seed, n_users, str(runs_dir)))
+                try:
+                    row = _work(spec, population_seed, n_users, str(runs_dir))
+                except Exception as exc:  # noqa: BLE001 - report every failed run at the end
+                    errors.append(f"{spec.run_id}: {type(exc).__name__}: {exc}")
+                    continue
+                finished(row)
         else:
             ctx = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool:
@@ -243,9 +261,11 @@ def run_sweep(
                         for fut in complete:
                             spec = futures.pop(fut)
                             try:
-                                finished(fut.result())
+                                row = fut.result()
                             except Exception as exc:  # noqa: BLE001 - report every failed run at the end
                                 errors.append(f"{spec.run_id}: {type(exc).__name__}: {exc}")
+                                continue
+                            finished(row)
                 except BaseException:
                     pool.shutdown(wait=False, cancel_futures=True)
                     raise

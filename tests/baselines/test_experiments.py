@@ -58,6 +58,17 @@ def test_sweep_resumes_after_an_interruption_without_duplicates(tmp_path):
     calls = []
     run_sweep(specs, tmp_path, 0, workers=1, progress=False, on_done=calls.append)
     assert calls == []
+    # A finished run whose log was damaged afterwards is not done any more: it is run again.
+    (tmp_path / "runs" / f"{specs[0].run_id}.npz").write_bytes(b"garbage")
+    run_sweep(specs, tmp_path, 0, workers=1, progress=False, on_done=calls.append)
+    assert [r["run_id"] for r in calls] == [specs[0].run_id]
+
+
+def _strict(text):
+    def refuse(constant):
+        raise AssertionError(f"non-standard JSON constant {constant}")
+
+    return json.loads(text, parse_constant=refuse)
 
 
 def test_parallel_sweep_matches_the_serial_one(tmp_path):
@@ -75,7 +86,9 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
     assert code == 0
     for name in ("report.md", "summary.json", "results.csv", "fig5_center_reaching.png", "fig6_target_following.png"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0
-    summary = json.loads((out / "summary.json").read_text())
+    summary = _strict((out / "summary.json").read_text())
+    for row_file in (out / "runs").glob("*.json"):  # GC rows have no DSJ(s): null, never NaN
+        _strict(row_file.read_text())
     assert summary["protocol"] == "quick" and summary["seed"] == 0
     assert set(summary["target_following"]) == {"gn", "lqt", "vm", "gc"}
     for upd, entry in summary["target_following"].items():

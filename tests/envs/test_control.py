@@ -36,7 +36,8 @@ def test_discrete_admittance_is_exact_for_a_step(dt):
 
 def test_moving_form_follows_a_moving_reference_without_force():
     adm = Admittance(dt=0.001, reference="moving")
-    adm.reset(np.zeros(3), np.array([0.1, 0.0, 0.0]))
+    v = np.array([0.1, 0.0, 0.0])
+    adm.reset(np.zeros(3), v, reference=np.zeros(3), reference_velocity=v)
     for k in range(1, 1001):
         mu = np.array([0.1 * k * 0.001, 0.0, 0.0])
         pos, vel, acc = adm.step(np.zeros(3), mu, np.array([0.1, 0, 0]), np.zeros(3))
@@ -48,6 +49,18 @@ def test_moving_form_follows_a_moving_reference_without_force():
     for k in range(1, 3001):
         pos, _, _ = adm.step(np.zeros(3), np.array([0.1 * k * 0.001, 0, 0]))
     assert 0.1 * 3.0 - pos[0] == pytest.approx(15.0 * 0.1 / 200.0, abs=0.1 * 0.001)
+
+
+def test_moving_form_keeps_a_deviation_present_at_reset():
+    """Off the reference at reset, with a still reference, both forms are the same dynamics."""
+    static, moving = Admittance(dt=0.001), Admittance(dt=0.001, reference="moving")
+    for adm in (static, moving):
+        adm.reset(np.array([0.01, 0.0, 0.0]), reference=np.zeros(3))
+    for _ in range(50):
+        a = static.step(np.zeros(3), np.zeros(3))[0].copy()
+        b = moving.step(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))[0].copy()
+        assert np.allclose(a, b, atol=1e-15)
+    assert 0.0 < a[0] < 0.01
 
 
 @pytest.mark.parametrize("bad", [{"mass": 0.0}, {"mass": -1.0}, {"damping": -1.0}, {"stiffness": (1, 2)},

@@ -112,6 +112,7 @@ def test_info_keys():
     assert info["force"].shape == (3,)
     assert reward == pytest.approx(info["reward_tracking"] + info["reward_effort"] + info["reward_force_rate"])
     assert set(info["diagnostics"]) == {"iterations", "residual", "converged"}
+    assert "diagnostics" not in env.reset(seed=1)[1]  # nothing left over from the last episode
     gc = gym.make("vf_envs/TargetFollowing-v0", updater="gc")
     gc.reset(seed=0)
     assert "phase" not in gc.step(np.zeros(3))[4]

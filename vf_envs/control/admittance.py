@@ -81,7 +81,7 @@ class Admittance:
         self.dt = positive_float("dt", dt)
         m, b, k = (np.array(v) for v in (config.mass, config.damping, config.stiffness))
         self._m, self._b, self._k = m, b, k
-        # Per axis: z = [e, ė], ż = Ac z + Bc u, u = (force input)/m.
+        # Per axis: z = [e, ė], ż = Ac z + Bc F with Bc = [0, 1/m] (1/m is inside B_d).
         self._ad = np.empty((3, 2, 2))
         self._bd = np.empty((3, 2))
         for i in range(3):
@@ -116,13 +116,23 @@ class Admittance:
         """(A_d (3, 2, 2), B_d (3, 2), [m; b; k] (3, 3)) of the exact discretisation."""
         return self._ad, self._bd, np.vstack([self._m, self._b, self._k])
 
-    def reset(self, position: np.ndarray, velocity: np.ndarray | None = None) -> None:
-        """Set μ̂ and μ̂̇ (copied in); μ̂̈ = 0."""
+    def reset(
+        self,
+        position: np.ndarray,
+        velocity: np.ndarray | None = None,
+        reference: np.ndarray | None = None,
+        reference_velocity: np.ndarray | None = None,
+    ) -> None:
+        """Set μ̂ and μ̂̇ (copied in), μ̂̈ = 0, and the current reference μ, μ̇.
+
+        The reference matters to the "moving" form, which carries the
+        deviation μ̂ - μ over; it defaults to μ̂ itself (no deviation).
+        """
         self.state[0] = position
         self.state[1] = 0.0 if velocity is None else velocity
         self.state[2] = 0.0
-        self.state[3] = self.state[0]  # no deviation from the reference at the start
-        self.state[4] = self.state[1]
+        self.state[3] = self.state[0] if reference is None else reference
+        self.state[4] = 0.0 if reference_velocity is None else reference_velocity
 
     def step(
         self,

@@ -7,13 +7,15 @@ arm cannot jump -- and the arm endpoint impedance couples it to the handle:
 
     F_h = K_h (x_h - x) + B_h (ẋ_h - ẋ)                         (DESIGN §1)
 
-saturated at ``max_force`` (norm) and rate-limited at ``max_force_rate``,
-so the interaction force stays continuous at the physics rate even though
-the operator acts at 50 Hz. In ``"force"`` mode the action is a force,
+saturated at ``max_force`` (norm) and rate-limited at ``max_force_rate``
+(per axis), so the interaction force stays continuous at the physics rate
+even though the operator acts at 50 Hz. (``bandwidth`` is the natural
+frequency of that filter; its -3 dB point is ≈ 0.64 × bandwidth.) In ``"force"`` mode the action is a force,
 first-order low-pass filtered at ``bandwidth``, then saturated and
 rate-limited the same way.
 
-Two physiological noises are added to F_h, each per axis and driven by
+Two physiological noises are added on top of the limited F_h (so the total
+may exceed the limits by the noise), each per axis and driven by
 white noise the caller supplies (so that it comes from the env's seeded
 generator):
 
@@ -167,12 +169,14 @@ class HumanHand:
         ``wrench`` (6,) receives [F_h + support; lever × (F_h + support)], the
         body wrench of a force at ``lever`` from the body's centre of mass
         (``support``: the weight of the hand, carried by the person);
-        ``stats`` accumulates [|F_h|², |ΔF_h|/dt].
+        ``stats`` accumulates [|F_h|², |ΔF_h|/dt] of the noise-free force (the
+        part the operator controls; the rate of white-ish motor noise would
+        grow as 1/√dt).
         """
         arm = self.arm
         _step(self.mode == "hand", self._omega, self.dt, arm.stiffness, arm.damping, self.max_force,
               arm.max_force_rate, command, x, xdot, self.state, noise, self._noise)  # fmt: skip
-        _wrench(self.state[3], self._previous, support, lever, self.dt, wrench, stats)
+        _wrench(self.state[3], self.state[7], self._previous, support, lever, self.dt, wrench, stats)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -213,7 +217,7 @@ def _step(hand_mode, w, dt, stiffness, damping, max_force, max_rate, command, x,
 
 
 @nb.njit(cache=True, nogil=True)
-def _wrench(force, previous, support, lever, dt, wrench, stats):  # pragma: no cover - compiled
+def _wrench(force, smooth, previous, support, lever, dt, wrench, stats):  # pragma: no cover - compiled
     fx, fy, fz = force[0] + support[0], force[1] + support[1], force[2] + support[2]
     wrench[0], wrench[1], wrench[2] = fx, fy, fz
     wrench[3] = lever[1] * fz - lever[2] * fy
@@ -222,8 +226,8 @@ def _wrench(force, previous, support, lever, dt, wrench, stats):  # pragma: no c
     d2 = 0.0
     f2 = 0.0
     for i in range(3):
-        f2 += force[i] * force[i]
-        d2 += (force[i] - previous[i]) ** 2
-        previous[i] = force[i]
+        f2 += smooth[i] * smooth[i]
+        d2 += (smooth[i] - previous[i]) ** 2
+        previous[i] = smooth[i]
     stats[0] += f2
     stats[1] += np.sqrt(d2) / dt

@@ -23,7 +23,7 @@ __all__ = ["fixture_tick"]
 def fixture_tick(moving, breaks, c0, c1, c2, phase, force, ad, bd, mbk, adm, mu_out,
                  jac, jminv, qfrc_bias, jac_com, extra_weight, q, qd, x, rot, rot_des, q_home, gains, tau_limit,
                  tau):  # pragma: no cover  # fmt: skip
-    """Torques ``tau`` for one tick; ``adm`` ([μ̂; μ̂̇; μ̂̈]) and ``mu_out`` (μ) in place.
+    """Torques ``tau`` for one tick; ``adm`` (:attr:`Admittance.state`) and ``mu_out`` (μ) in place.
 
     Args:
         moving: use the relative admittance form (μ̇, μ̈ from ``phase``).

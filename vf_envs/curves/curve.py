@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from vf_envs._io import atomic_write
-from vf_envs._validation import choice, integer, points_array, positive_float, vector3
+from vf_envs._validation import choice, integer, points_array, positive_float, times_array, vector3
 from vf_envs.curves import _kernels
 from vf_envs.curves.bases import BezierSegments, fit_bernstein, fit_bspline
 from vf_envs.curves.sampling import spatial_sampling
@@ -185,13 +185,7 @@ class Curve:
             )
         s = np.arange(pts.shape[0], dtype=np.float64) * spacing
         if times is not None:
-            times = np.array(times, dtype=np.float64)
-            if times.shape != (pts.shape[0],):
-                raise VFError(f"times must have shape ({pts.shape[0]},), got {times.shape}")
-            if not np.isfinite(times).all():
-                raise VFError("times contains NaN or inf")
-            if (np.diff(times) < 0).any():
-                raise VFError("times must be non-decreasing")
+            times = times_array(times, pts.shape[0])
 
         def make(kind: str, size: int) -> Curve:
             if kind == "bernstein":

@@ -12,7 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from vf_envs._validation import points_array, positive_float
+from vf_envs._validation import points_array, positive_float, times_array
 from vf_envs.errors import VFError
 
 __all__ = ["SpatialSamples", "spatial_sampling"]
@@ -67,15 +67,7 @@ def spatial_sampling(points: Any, spacing: float, times: Any = None) -> SpatialS
     """
     pts = points_array(points)
     spacing = positive_float("spacing", spacing)
-    t = None
-    if times is not None:
-        t = np.array(times, dtype=np.float64)
-        if t.shape != (pts.shape[0],):
-            raise VFError(f"times must have shape ({pts.shape[0]},), got {t.shape}")
-        if not np.isfinite(t).all():
-            raise VFError("times contains NaN or inf")
-        if (np.diff(t) < 0).any():
-            raise VFError("times must be non-decreasing")
+    t = None if times is None else times_array(times, pts.shape[0])
 
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     moving = seg > 0.0  # zero-length segments are dwells: they add no length

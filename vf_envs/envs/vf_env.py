@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from vf_envs._validation import choice, finite_float, nonnegative_float, positive_float
+from vf_envs._validation import choice, nonnegative_float, positive_float, vector3
 from vf_envs.control import Admittance, AdmittanceConfig, ArmImpedance, CartesianGains, HumanHand
 from vf_envs.control.hand import NOISE_CHANNELS
 from vf_envs.control.loop import fixture_tick
@@ -96,7 +96,16 @@ class VirtualFixtureEnv(gym.Env):
 
     At rest, the EE on the curve at the task's start phase (found by IK with
     the fixed tool orientation, pointing down), no force. Nothing is random
-    except the sensor noise (seeded by ``reset(seed=...)``).
+    except the sensor noise and the hand's tremor and motor noise (all drawn
+    from the generator seeded by ``reset(seed=...)``).
+
+    ## Timing
+
+    Every control tick reads the F/T force of the previous physics step; an
+    updater's ``update`` output is used as the reference from that tick on
+    (Algorithm 1's output s*_{t+1} is the new reference), and between two
+    updates the updater's own model extrapolates it (the LQT holds its
+    jerk), so a 10 ms LQT plan is applied from the solve onwards.
 
     ## Episode End
 
@@ -190,13 +199,15 @@ class VirtualFixtureEnv(gym.Env):
             if updater_dt is not None:
                 opts["dt"] = positive_float("updater_dt", updater_dt)
             self.updater = make_updater(updater, **opts)
-            self._n_updater = _ratio("updater dt", self.updater.dt, self.control_dt, "control_dt")
+            self._n_updater = _ratio("updater_dt", self.updater.dt, self.control_dt, "control_dt")
         elif updater_kwargs:
             raise VFError("updater='gc' takes no updater_kwargs")
 
         self.hand_reach = positive_float("hand_reach", hand_reach)
         self.max_force = positive_float("max_force", max_force)
         self.arm = self._make_arm(operator_profile)
+        if admittance is not None and reference != "static":
+            raise VFError("give the admittance form either as reference= or inside admittance=, not both")
         if isinstance(admittance, Mapping):
             admittance = AdmittanceConfig(**admittance)
         elif admittance is None:
@@ -284,8 +295,9 @@ class VirtualFixtureEnv(gym.Env):
         s0 = self.task.start_phase(self.curve)
         x0 = sim.ee_position()
         self._phase = None if self.updater is None else self.updater.reset(self.curve, s0)
+        self._diagnostics = None
         self._since_update = 0
-        self._admittance.reset(x0)
+        self._admittance.reset(x0, reference=self.curve.position(s0))
         self._hand.reset(x0)
         self._sdot_f, self._sddot_f = 0.0, 0.0
         self._force = np.zeros(3)
@@ -317,14 +329,16 @@ class VirtualFixtureEnv(gym.Env):
         step1, step2, n_control = mujoco.mj_step1, mujoco.mj_step2, self._n_control
         noise = self._hand_noise(n)
         x = xd = x_start
+        done = 0  # completed physics ticks
         for k in range(n):
             step1(m, d)
             jac, jminv = sim.jacobians()
-            x = site_x.copy()
-            xd = jac[:3] @ d.qvel
-            if not math.isfinite(x[0] + x[1] + x[2] + xd[0] + xd[1] + xd[2]):
+            x_new = site_x.copy()
+            xd_new = jac[:3] @ d.qvel
+            if not math.isfinite(x_new[0] + x_new[1] + x_new[2] + xd_new[0] + xd_new[1] + xd_new[2]):
                 self._failure = "physics diverged (non-finite state)"
                 break
+            x, xd = x_new, xd_new
             if k % n_control == 0:
                 self._control(x, xd, jac, jminv)
             hand.step_applied(command, x, xd, noise[k], support, x - xipos, wrench, stats)
@@ -332,6 +346,7 @@ class VirtualFixtureEnv(gym.Env):
             step2(m, d)
             if rec is not None:
                 self._record_tick(rec, k, x, xd, hand.force)
+            done += 1
         force_sum, rate_sum = stats
         qd = sim.data.qvel
         if self._failure is None:
@@ -339,17 +354,17 @@ class VirtualFixtureEnv(gym.Env):
                 self._failure = "physics diverged (joint speed beyond 3x the datasheet limit)"
             elif np.linalg.norm(x - self.origin) > self.workspace_radius:
                 self._failure = f"end effector left the workspace (> {self.workspace_radius} m from the task origin)"
-        self._x_last = x
+        self._x_last = x  # the last finite measurement
         if rec is not None:
-            self._store_chunk(rec, k + 1)
+            self._store_chunk(rec, done)
         if self.task.moving_target:
             self._target = np.asarray(self.task.target(self.curve, sim.time), dtype=np.float64)
             sim.set_target(self._target)
-        error = float(np.linalg.norm(x - self._target)) if np.isfinite(x).all() else float("nan")
+        error = float(np.linalg.norm(x - self._target))
         terms = {
-            "tracking": -self.weights["tracking"] * (error if math.isfinite(error) else self.workspace_radius),
-            "effort": -self.weights["effort"] * (force_sum / max(k + 1, 1)) / self.max_force**2,
-            "force_rate": -self.weights["force_rate"] * (rate_sum / max(k + 1, 1)) / self.arm.max_force_rate,
+            "tracking": -self.weights["tracking"] * error,
+            "effort": -self.weights["effort"] * (force_sum / max(done, 1)) / self.max_force**2,
+            "force_rate": -self.weights["force_rate"] * (rate_sum / max(done, 1)) / self.arm.max_force_rate,
         }
         reward = sum(terms.values()) - (self.failure_penalty if self._failure else 0.0)
         if self._failure is None:
@@ -456,15 +471,7 @@ class VirtualFixtureEnv(gym.Env):
         return info
 
     def _check_action(self, action: Any) -> np.ndarray:
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise VFError(f"action must be a (3,) array of numbers, got {action!r}") from exc
-        if a.shape != (3,):
-            raise VFError(f"action must have shape (3,), got {a.shape}")
-        if not np.isfinite(a).all():
-            raise VFError(f"action must be finite, got {a.tolist()}")
-        return np.clip(a, -1.0, 1.0)
+        return np.clip(vector3("action", action), -1.0, 1.0)
 
     @property
     def target(self) -> np.ndarray:
@@ -488,6 +495,8 @@ class VirtualFixtureEnv(gym.Env):
             rec["mu_hat"][k] = self._admittance.state[0]
 
     def _store_chunk(self, rec: dict[str, np.ndarray], n: int) -> None:
+        if n == 0:
+            return
         chunk = {k: v[:n] for k, v in rec.items()}
         for k in ("s", "sdot", "sddot"):
             chunk[k] = chunk[k][:, 0]

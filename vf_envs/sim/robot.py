@@ -62,6 +62,8 @@ class PandaSim:
         ratio = (self._handle_mass0 + self.extra_mass) / self._handle_mass0
         m.body_mass[self.handle_id] = self._handle_mass0 + self.extra_mass
         m.body_inertia[self.handle_id] = self._handle_inertia0 * ratio
+        mujoco.mj_setConst(m, d)  # derived constants (subtree masses, inverse weights)
+        mujoco.mj_resetData(m, d)
         self._extra_weight = self.extra_mass * m.opt.gravity
         d.qpos[self.qadr] = q
         mujoco.mj_forward(m, d)

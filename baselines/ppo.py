@@ -1,0 +1,440 @@
+"""Learned operators: PPO (stable-baselines3) agents that perform both tasks.
+
+The agent is a simulated person, so it sees the world as one
+(:class:`HumanObserver`): its own hand -- position, velocity and the force
+on it -- without delay (proprioception, touch), and the target or goal and
+the EE as seen, with a visuo-motor delay and noise. It never sees the phase
+s. It acts through the env's ``action_mode="hand"``: an intended hand
+displacement, turned into force by the arm impedance.
+
+Center reaching is a cycle, as for the scripted operator: the observer
+holds the instruction -- the sub-goal alternates between the osculating
+centre (the env's goal) and the start point on the curve every
+``subgoal_period`` seconds -- and the training reward measures the distance
+to that sub-goal. Target following uses the env's reward as it is.
+
+Rewards (per agent step, from the env, DESIGN §5): ``-tracking_weight · ‖e‖``
+(10 per metre) with e to the target (following) or to the sub-goal
+(reaching); ``-effort_weight · (‖F_h‖/max_force)²`` (0.1) and
+``-force_rate_weight · mean‖dF_h/dt‖/max_force_rate`` (0.05).
+
+``vf-train`` trains one operator; :func:`load_operator` loads a shipped one.
+The delay, the noise and the observation normalisation live inside the
+loaded operator, which therefore acts on the observations of the env
+exactly as ``gym.make`` returns them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pickle
+import sys
+import time
+from collections import deque
+from dataclasses import asdict, dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from vf_envs import VFError
+from vf_envs._io import atomic_write
+
+__all__ = [
+    "PPO_DEFAULTS",
+    "HumanObservationConfig",
+    "HumanObservationWrapper",
+    "HumanObserver",
+    "PPOOperator",
+    "make_training_env",
+    "train",
+]
+
+ENV_IDS = {"center_reaching": "vf_envs:vf_envs/CenterReaching-v0", "target_following": "vf_envs:vf_envs/TargetFollowing-v0"}
+#: Policy observation (all relative, so the policy does not depend on where on the curve it is):
+#: seen error (target or sub-goal minus EE, delayed), seen target velocity, hand velocity (now),
+#: force on the hand / max_force (now), hand displacement since the seen instant (now - seen).
+OBS_DIM = 15
+
+#: PPO hyper-parameters (stable-baselines3 names), overridable by ``--config FILE`` (JSON).
+PPO_DEFAULTS: dict[str, Any] = {
+    "learning_rate": 3e-4,
+    "n_steps": 2048,  # per env: 41 s of experience each rollout
+    "batch_size": 512,
+    "n_epochs": 5,
+    "gamma": 0.98,  # 50 steps (1 s) of horizon at 50 Hz
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "vf_coef": 0.5,
+    "max_grad_norm": 0.5,
+    "net_arch": [64, 64],
+    "log_std_init": -1.0,
+    "episode_seconds": 20.0,  # training episodes (the tasks' own are 50-60 s)
+    "eval_freq": 50000,  # env steps between evaluations (summed over envs)
+    "eval_episodes": 2,
+}
+
+
+@dataclass(frozen=True)
+class HumanObservationConfig:
+    """What the learned operator perceives.
+
+    Attributes:
+        delay: visuo-motor delay of the seen target and EE [s] (0.15-0.25 s, DESIGN §5).
+        position_noise: std of the seen positions [m].
+        subgoal_period: center reaching, seconds at each sub-goal (centre, curve).
+        tracking_weight: center reaching reward per metre from the sub-goal.
+    """
+
+    delay: float = 0.15
+    position_noise: float = 0.001
+    subgoal_period: float = 3.0
+    tracking_weight: float = 10.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+                raise VFError(f"{f.name} must be a finite number >= 0, got {v!r}")
+        if self.subgoal_period <= 0:
+            raise VFError(f"subgoal_period must be > 0, got {self.subgoal_period}")
+
+
+class HumanObserver:
+    """Turns the env's observations into what the person perceives (one episode at a time)."""
+
+    def __init__(self, task: str, config: HumanObservationConfig, agent_dt: float, max_force: float,
+                 seed: int | np.random.SeedSequence | None = 0):  # fmt: skip
+        if task not in ENV_IDS:
+            raise VFError(f"unknown task {task!r}; available: {', '.join(ENV_IDS)}")
+        self.task, self.config = task, config
+        self.agent_dt, self.max_force = float(agent_dt), float(max_force)
+        self._lag = int(round(config.delay / agent_dt))  # the delay, rounded to whole agent steps
+        self._seed = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start a new episode (a fresh noise stream from the seed sequence)."""
+        self._rng = np.random.default_rng(self._seed.spawn(1)[0])
+        self._seen: deque = deque(maxlen=self._lag + 6)
+        self._steps = 0
+        self.start: np.ndarray | None = None
+        self.subgoal: np.ndarray | None = None
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Policy observation (15,) float32 from one env observation."""
+        obs = np.asarray(obs, dtype=np.float64)
+        x, xd, goal, force = obs[0:3], obs[3:6], obs[6:9], obs[9:12]
+        if self.start is None:
+            self.start = x.copy()
+        if self.task == "center_reaching":
+            cycle = int(self._steps * self.agent_dt // self.config.subgoal_period)
+            self.subgoal = goal if cycle % 2 == 0 else self.start
+        else:
+            self.subgoal = goal
+        noise = self.config.position_noise
+        self._seen.append((self.subgoal + self._rng.normal(0, noise, 3), x + self._rng.normal(0, noise, 3)))
+        k = max(0, len(self._seen) - 1 - self._lag)
+        j = max(0, k - 5)
+        span = max(k - j, 1) * self.agent_dt
+        target_seen, x_seen = self._seen[k]
+        target_velocity = (target_seen - self._seen[j][0]) / span
+        self._steps += 1
+        return np.concatenate([target_seen - x_seen, target_velocity, xd, force / self.max_force,
+                               x - x_seen]).astype(np.float32)  # fmt: skip
+
+
+class HumanObservationWrapper(gym.Wrapper):
+    """Training wrapper: human-like observations, and the sub-goal reward of center reaching."""
+
+    def __init__(self, env: gym.Env, task: str, config: HumanObservationConfig, seed: int | None = 0):
+        super().__init__(env)
+        base = env.unwrapped
+        self.observer = HumanObserver(task, config, base.agent_dt, base.max_force, seed)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
+
+    def reset(self, **kwargs):  # noqa: D102
+        obs, info = self.env.reset(**kwargs)
+        self.observer.reset()
+        return self.observer(obs), info
+
+    def step(self, action):  # noqa: D102
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        policy_obs = self.observer(obs)
+        if self.observer.task == "center_reaching" and "failure" not in info:
+            error = float(np.linalg.norm(obs[0:3] - self.observer.subgoal))
+            reward = -self.observer.config.tracking_weight * error + info["reward_effort"] + info["reward_force_rate"]
+            info = {**info, "subgoal_error": error}
+        return policy_obs, reward, terminated, truncated, info
+
+
+def make_training_env(task: str, updater: str, seed: int, observation: HumanObservationConfig,
+                      episode_seconds: float | None = None, monitor_dir: str | None = None,
+                      agent_dt: float = 0.02) -> gym.Env:  # fmt: skip
+    """One training env: the task's env, human observations, a Monitor (episode stats)."""
+    from stable_baselines3.common.monitor import Monitor
+
+    kwargs: dict[str, Any] = {"updater": updater, "agent_dt": agent_dt}
+    seconds = episode_seconds if episode_seconds is not None else (60.0 if task == "center_reaching" else 50.0)
+    kwargs["max_episode_steps"] = int(round(seconds / agent_dt))
+    env = gym.make(ENV_IDS[task], **kwargs)
+    env = HumanObservationWrapper(env, task, observation, seed=seed)
+    return Monitor(env, monitor_dir, info_keywords=("tracking_error",)) if monitor_dir else Monitor(env)
+
+
+def _env_factory(task, updater, seed, observation, episode_seconds, monitor_dir, agent_dt=0.02):
+    def make():
+        import torch
+
+        torch.set_num_threads(1)
+        env = make_training_env(task, updater, seed, observation, episode_seconds, monitor_dir, agent_dt)
+        env.reset(seed=seed)
+        return env
+
+    return make
+
+
+def train(task: str, updater: str, timesteps: int, seed: int, out: str | os.PathLike[str], *, n_envs: int | None = None,
+          config: dict[str, Any] | None = None, observation: HumanObservationConfig | None = None,
+          progress_bar: bool = True, vec_env: str = "subproc", command: str | None = None) -> Path:  # fmt: skip
+    """Train a PPO operator; returns the directory holding model.zip and vecnormalize.pkl.
+
+    Writes under ``out``: ``model.zip``, ``vecnormalize.pkl`` (observation
+    and reward statistics), ``config.json`` (hyper-parameters, observer,
+    versions, throughput), ``tb/`` (TensorBoard), ``eval/evaluations.npz``
+    and ``best_model.zip`` (EvalCallback), ``checkpoints/`` and
+    ``learning_curve.png``.
+    """
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    if task not in ENV_IDS:
+        raise VFError(f"unknown task {task!r}; available: {', '.join(ENV_IDS)}")
+    cfg = dict(PPO_DEFAULTS)
+    unknown = sorted(set(config or {}) - set(cfg))
+    if unknown:
+        raise VFError(f"unknown PPO option(s) {', '.join(unknown)}; valid: {', '.join(cfg)}")
+    cfg.update(config or {})
+    observation = observation or HumanObservationConfig()
+    n_envs = n_envs or os.cpu_count() or 1
+    out = Path(out)
+    (out / "monitor").mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    factories = [_env_factory(task, updater, seed + 1000 * i, observation, cfg["episode_seconds"], str(out / "monitor"))
+                 for i in range(n_envs)]  # fmt: skip
+    venv_cls = SubprocVecEnv if (vec_env == "subproc" and n_envs > 1) else DummyVecEnv
+    kwargs = {"start_method": "spawn"} if venv_cls is SubprocVecEnv else {}
+    venv = VecNormalize(venv_cls(factories, **kwargs), norm_obs=True, norm_reward=True, gamma=cfg["gamma"])
+    eval_env = VecNormalize(DummyVecEnv([_env_factory(task, updater, seed + 999_999, observation, None, None)]),
+                            training=False, norm_reward=False)  # fmt: skip
+    ppo_kwargs = {k: cfg[k] for k in ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda",
+                                      "clip_range", "ent_coef", "vf_coef", "max_grad_norm")}  # fmt: skip
+    model = PPO("MlpPolicy", venv, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu",
+                policy_kwargs={"net_arch": list(cfg["net_arch"]), "log_std_init": cfg["log_std_init"]},
+                **ppo_kwargs)  # fmt: skip
+    eval_cb = EvalCallback(eval_env, n_eval_episodes=cfg["eval_episodes"], eval_freq=max(cfg["eval_freq"] // n_envs, 1),
+                           log_path=str(out / "eval"), best_model_save_path=str(out / "eval"), deterministic=True)  # fmt: skip
+    ckpt_cb = CheckpointCallback(save_freq=max(100_000 // n_envs, 1), save_path=str(out / "checkpoints"),
+                                 save_vecnormalize=True)  # fmt: skip
+    start = time.perf_counter()
+    model.learn(total_timesteps=int(timesteps), callback=[eval_cb, ckpt_cb], progress_bar=progress_bar)
+    wall = time.perf_counter() - start
+    with atomic_write(out / "model.zip", "wb") as fh:
+        model.save(fh)
+    with atomic_write(out / "vecnormalize.pkl", "wb") as fh:
+        pickle.dump(venv, fh)
+    base = eval_env.venv.envs[0].unwrapped
+    meta = {
+        "task": task, "updater": updater, "timesteps": int(timesteps), "seed": seed, "n_envs": n_envs,
+        "ppo": cfg, "observation": asdict(observation), "agent_dt": base.agent_dt, "max_force": base.max_force,
+        "wall_s": round(wall, 1), "env_steps_per_s": round(model.num_timesteps / wall, 1),
+        "num_timesteps": int(model.num_timesteps), "command": command, "versions": _versions(),
+    }  # fmt: skip
+    with atomic_write(out / "config.json") as fh:
+        json.dump(meta, fh, indent=2)
+    venv.close()
+    eval_env.close()
+    _learning_curve(out)
+    return out
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    names = ("vf-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")
+    out = {}
+    for n in names:
+        try:
+            out[n] = metadata.version(n)
+        except metadata.PackageNotFoundError:
+            out[n] = "not installed"
+    return out
+
+
+def _learning_curve(out: Path) -> None:
+    """learning_curve.png: mean reward per step of the evaluations and of the training episodes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    files = sorted((out / "monitor").glob("*monitor.csv"))
+    steps, per_step = [], []
+    for path in files:  # each env's episodes, placed at (its own steps) x (number of envs)
+        total = 0
+        for line in path.read_text().splitlines()[2:]:
+            r, length = line.split(",")[:2]
+            total += int(length)
+            steps.append(total * len(files))
+            per_step.append(float(r) / int(length))
+    if per_step:
+        ax.plot(steps, per_step, ".", ms=2, alpha=0.4, label="training episodes")
+    evals = out / "eval" / "evaluations.npz"
+    if evals.exists():
+        with np.load(evals) as d:
+            ax.plot(d["timesteps"], (d["results"] / d["ep_lengths"]).mean(axis=1), "o-", label="evaluation (deterministic)")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("mean reward per step")
+    meta_path = out / "config.json"
+    if meta_path.exists():
+        meta = json.loads(meta_path.read_text())
+        ax.set_title(f"PPO, {meta['task']} with {meta['updater'].upper()}, {meta['wall_s'] / 60:.0f} min", fontsize=10)
+    if per_step or evals.exists():
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_write(out / "learning_curve.png", "wb") as fh:
+        fig.savefig(fh, format="png", dpi=110)
+    plt.close(fig)
+
+
+class PPOOperator:
+    """A trained policy as an operator acting on raw env observations (SB3 ``predict``).
+
+    Holds the :class:`HumanObserver` (delay, noise, sub-goal cycle) and the
+    saved VecNormalize observation statistics, so nothing else is needed.
+    """
+
+    def __init__(self, directory: str | os.PathLike[str], seed: int | None = 0) -> None:
+        from stable_baselines3 import PPO
+
+        directory = Path(directory)
+        for name in ("model.zip", "vecnormalize.pkl", "config.json"):
+            if not (directory / name).is_file():
+                raise VFError(f"{directory} holds no trained operator ({name} missing)")
+        meta = json.loads((directory / "config.json").read_text())
+        self.task = meta["task"]
+        self.meta = meta
+        self.model = PPO.load(directory / "model.zip", device="cpu")
+        with open(directory / "vecnormalize.pkl", "rb") as fh:
+            stats = pickle.load(fh)
+        self._mean = stats.obs_rms.mean.astype(np.float64)
+        self._std = np.sqrt(stats.obs_rms.var + stats.epsilon)
+        self._clip = stats.clip_obs
+        if not stats.norm_obs:
+            self._mean, self._std = np.zeros_like(self._mean), np.ones_like(self._std)
+        self._observation = HumanObservationConfig(**meta["observation"])
+        self._seed = seed
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the current episode(s); the noise streams restart from the seed."""
+        self._seed_sequence = np.random.SeedSequence(self._seed)
+        self._observers: list[HumanObserver | None] = []
+
+    def _observer(self) -> HumanObserver:
+        # One child seed per episode (and per env of a batch), drawn in order of first use.
+        return HumanObserver(self.task, self._observation, self.meta["agent_dt"], self.meta["max_force"],
+                             self._seed_sequence.spawn(1)[0])  # fmt: skip
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
+        """Action(s) for one env observation (12+,) or a batch (n, 12+)."""
+        obs = np.asarray(observation, dtype=np.float64)
+        batch = obs[None] if obs.ndim == 1 else obs
+        if batch.ndim != 2 or batch.shape[1] < 12 or not np.isfinite(batch).all():
+            raise VFError(f"observation must be finite with shape (12+,) or (n, 12+), got {obs.shape}")
+        starts = np.zeros(len(batch), bool) if episode_start is None else np.broadcast_to(episode_start, len(batch))
+        while len(self._observers) < len(batch):
+            self._observers.append(None)
+        rows = []
+        for i, row in enumerate(batch):
+            if self._observers[i] is None or starts[i]:
+                self._observers[i] = self._observer()
+            rows.append(self._observers[i](row))
+        normed = np.clip((np.array(rows) - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
+        actions, _ = self.model.predict(normed, deterministic=deterministic)
+        actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if obs.ndim == 1 else actions), state
+
+
+def shipped_policy_dir(task: str) -> Path:
+    """Directory of the policy shipped for ``task`` (inside the package)."""
+    return Path(str(resources.files("baselines").joinpath("policies", task)))
+
+
+# -------------------------------------------------------------------- CLI
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # noqa: D102
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``vf-train``."""
+    p = _Parser(prog="vf-train", description="Train a PPO operator (stable-baselines3) on one task.")
+    p.add_argument("--task", required=True, choices=sorted(ENV_IDS))
+    p.add_argument("--updater", default="lqt", help="phase updater of the env (gn, lqt, vm, gc, ...)")
+    p.add_argument("--timesteps", type=int, required=True, help="total env steps (all envs)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: all cores)")
+    p.add_argument("--config", type=Path, default=None, help="JSON file overriding PPO_DEFAULTS and the observer")
+    p.add_argument("--ship", action="store_true", help="copy the result into baselines/policies/<task>/")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    try:
+        from vf_envs.phase import available_updaters
+
+        if args.updater not in (*available_updaters(), "gc"):
+            raise VFError(f"--updater: unknown {args.updater!r}; choose from {', '.join((*available_updaters(), 'gc'))}")
+        if args.timesteps < 1:
+            raise VFError(f"--timesteps must be >= 1, got {args.timesteps}")
+        if args.n_envs is not None and args.n_envs < 1:
+            raise VFError(f"--n-envs must be >= 1, got {args.n_envs}")
+        config, observation = {}, None
+        if args.config is not None:
+            if not args.config.is_file():
+                raise VFError(f"--config: no file {str(args.config)!r}")
+            try:
+                config = json.loads(args.config.read_text())
+            except json.JSONDecodeError as exc:
+                raise VFError(f"--config: not JSON ({exc})") from exc
+            if not isinstance(config, dict):
+                raise VFError("--config must hold a JSON object")
+            if "observation" in config:
+                observation = HumanObservationConfig(**config.pop("observation"))
+        command = "vf-train " + " ".join(argv if argv is not None else sys.argv[1:])
+        out = train(args.task, args.updater, args.timesteps, args.seed, args.out, n_envs=args.n_envs, config=config,
+                    observation=observation, progress_bar=not args.no_progress, command=command)  # fmt: skip
+        if args.ship:
+            dest = Path(__file__).resolve().parent / "policies" / args.task
+            dest.mkdir(parents=True, exist_ok=True)
+            for name in ("model.zip", "vecnormalize.pkl", "config.json", "learning_curve.png"):
+                with atomic_write(dest / name, "wb") as fh:
+                    fh.write((out / name).read_bytes())
+    except (VFError, TypeError) as exc:
+        print(f"vf-train: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
