@@ -172,8 +172,8 @@ def _checks(summary: dict[str, Any]) -> list[tuple[str, bool, str, str]]:
         out.append(("Every updater's ‖e‖ within 0.5-2x of GC's", not bad,
                     ", ".join(f"{u.upper()} {r:.2f}x" for u, r in ratios.items()) + f" (GC {ref:.2f} cm)",
                     ", ".join(f"{u.upper()} is {'below' if r < 0.5 else 'above'} the band" for u, r in bad.items())
-                    + ": the same users, so the fixture itself changes the error that much (a GC error inflated "
-                    "by users whose delayed visual loop oscillates without a fixture shows in the per-run table)."))  # fmt: skip
+                    + ": the operators are the same for every updater, so the fixture itself changes the error "
+                    "by that factor (results.csv shows whether a few runs drive it)."))  # fmt: skip
     return out
 
 
