@@ -19,6 +19,7 @@ def load_operator(task: str, kind: str = "ppo", *, seed: int | None = 0, profile
             "scripted" -- :mod:`baselines.scripted` with ``profile``
             (default: :meth:`OperatorProfile.expert`).
         seed: seed of the operator's own noise.
+        profile: the scripted operator's :class:`~baselines.profiles.OperatorProfile`.
     """
     from vf_envs import VFError
 

@@ -34,7 +34,8 @@ def evaluate_operator(
         seeds: env and operator seeds, one episode each.
         window: center reaching: the episode is cut into windows of this
             length [s] (one reach cycle each); a window counts as a visit
-            when the EE comes within ``radius`` [m] of the osculating centre.
+            when the EE comes within ``radius`` of the osculating centre.
+        radius: see ``window`` [m].
         env_kwargs: more arguments of ``gym.make``.
 
     Returns:

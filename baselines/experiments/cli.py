@@ -42,7 +42,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--updaters", default=",".join(ALL_UPDATERS),
                    help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: all)")  # fmt: skip
     p.add_argument("--operator", default="scripted", choices=("scripted", "ppo", "both"),
-                   help="simulated users: scripted human models, the shipped PPO policies, or both (default scripted)")  # fmt: skip
+                   help="simulated users: scripted human models, shipped PPO policies, or both (default scripted)")  # fmt: skip
     p.add_argument("--reference", default="static", choices=("static", "moving"),
                    help="admittance form: static = eq. 17 as printed (default); moving = relative to μ̇, μ̈ (eq. 4)")  # fmt: skip
     p.add_argument("--users", type=int, default=None, help="use only the first N users per task (a smaller sweep)")

@@ -369,7 +369,8 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
         for upd, e in cr.items():
             a, b = e["force_rate_abs"], e["force_rate_angle"]
             lines.append(f"| {upd.upper()} | {e['n_runs']} | {a['median']:.2f} [{a['q1']:.2f}, {a['q3']:.2f}], {a['p95']:.1f} | "
-                         f"{b['median']:.2f} [{b['q1']:.2f}, {b['q3']:.2f}], {b['p95']:.1f} | {e['near_centre_s']:.2f} |")  # fmt: skip
+                         f"{b['median']:.2f} [{b['q1']:.2f}, {b['q3']:.2f}], {b['p95']:.1f} | "
+                         f"{e['near_centre_s']:.2f} |")  # fmt: skip
         lines += ["", "Forces low-passed (zero-phase Butterworth, 20 Hz) before differencing; direction rate "
                   "atan2(|F_k × F_k-1|, F_k·F_k-1)/Δt, masked where |F| < 1 N; all samples of all runs pooled.", ""]  # fmt: skip
     lines += [f"## What the paper reports, and whether it comes out here ({kind} operators)", ""]

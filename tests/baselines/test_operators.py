@@ -1,6 +1,5 @@
 """Simulated users and scripted operators."""
 
-import dataclasses
 
 import gymnasium as gym
 import numpy as np

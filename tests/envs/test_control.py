@@ -106,7 +106,8 @@ def test_osc_clips_to_the_limits():
     tau = np.zeros(7)
     limits = np.array([87, 87, 87, 87, 12, 12, 12.0])
     osc_torque(jac, jac.copy(), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(3), np.eye(3), np.ones(3) * 10,
-               np.zeros(3), np.zeros(3), np.eye(3), np.zeros(7), CartesianGains().as_array(), limits, tau, np.zeros(3))  # fmt: skip
+               np.zeros(3), np.zeros(3), np.eye(3), np.zeros(7), CartesianGains().as_array(), limits, tau,
+               np.zeros(3))  # fmt: skip
     assert np.all(np.abs(tau) <= limits) and np.abs(tau).max() == 87
 
 

@@ -17,8 +17,9 @@ def sim():
     return PandaSim(library.arc())
 
 
-def _run(sim, seconds, force=np.zeros(3), x_des=None, admittance=None, reference=None):
+def _run(sim, seconds, force=None, x_des=None, admittance=None, reference=None):
     """Hold / track with the operational-space controller; optional admittance."""
+    force = np.zeros(3) if force is None else force
     home = np.array(panda_data().home)
     rot_des = sim.ee_rotation()
     x0 = sim.ee_position()

@@ -13,9 +13,9 @@ from vf_envs.phase import (
     available_updaters,
     make_updater,
     register_updater,
+    registry,
     replay,
 )
-from vf_envs.phase import registry
 
 
 def test_unknown_name_lists_the_valid_ones():

@@ -146,8 +146,9 @@ class Admittance:
         Args:
             force: measured force F (3,) [N].
             reference: μ(s) (3,) [m].
-            reference_velocity, reference_acceleration: μ̇, μ̈ (eq. 4), used
-                by the "moving" form only (zero if omitted).
+            reference_velocity: μ̇ (eq. 4), used by the "moving" form only
+                (zero if omitted).
+            reference_acceleration: μ̈ (eq. 4), likewise.
 
         Returns:
             (μ̂, μ̂̇, μ̂̈) after the step -- the command of the inner controller

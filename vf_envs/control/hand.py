@@ -144,7 +144,8 @@ class HumanHand:
         Args:
             command: intended hand position [m] ("hand" mode) or force [N]
                 ("force" mode).
-            x, xdot: handle position and velocity [m, m/s].
+            x: handle position [m].
+            xdot: handle velocity [m/s].
             noise: (6,) standard-normal draws (tremor, motor noise); None: none.
         """
         arm = self.arm

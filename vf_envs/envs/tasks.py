@@ -46,8 +46,7 @@ class Task(abc.ABC):
 
     @abc.abstractmethod
     def is_success(self, mean_error: float, min_error: float) -> bool:
-        """Success given the mean and the smallest per-step tracking error so far [m]
-        (NaN before the first step)."""
+        """Success from the mean and the smallest per-step tracking error so far [m] (NaN before the first step)."""
 
 
 @dataclass(frozen=True)

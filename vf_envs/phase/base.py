@@ -146,8 +146,11 @@ class PhaseUpdater(abc.ABC):
         return self._update_trusted(_measurement("x", x), _measurement("xdot", xdot))
 
     def _update_trusted(self, x: np.ndarray, xdot: np.ndarray) -> PhaseState:
-        """:meth:`update` for callers whose x, ẋ are finite (3,) float arrays they
-        will not modify, e.g. the simulator loop; skips the input checks."""
+        """:meth:`update` without the input checks.
+
+        For callers whose x, ẋ are finite (3,) float arrays they will not
+        modify, e.g. the simulator loop.
+        """
         s, sdot, sddot = self.advance(x, xdot)
         self._state = self._clamped(s, sdot, sddot)
         return self._state

@@ -17,7 +17,7 @@ import numba as nb
 import numpy as np
 
 from vf_envs.curves import Curve
-from vf_envs.sim.panda import EE_SITE, FT_SITE, HANDLE_BODY, HANDLE_MASS, JOINT_NAMES, TARGET_BODY, build_scene, panda_data
+from vf_envs.sim.panda import EE_SITE, FT_SITE, HANDLE_BODY, JOINT_NAMES, TARGET_BODY, build_scene, panda_data
 
 __all__ = ["PandaSim"]
 
@@ -99,16 +99,20 @@ class PandaSim:
         return self.jac, self.jminv
 
     def weight_correction(self) -> tuple[np.ndarray, np.ndarray]:
-        """(J_com of the handle (3, nv), the hand's weight m_h g (3,)): the bias of
-        the robot alone is ``qfrc_bias + J_comᵀ m_h g`` (see :meth:`robot_bias`)."""
+        """(J_com of the handle (3, nv), the hand's weight m_h g (3,)).
+
+        The bias of the robot alone is ``qfrc_bias + J_comᵀ m_h g`` (see :meth:`robot_bias`).
+        """
         if self.extra_mass != 0.0:
             mujoco.mj_jacBodyCom(self.model, self.data, self._jac_com, None, self.handle_id)
         return self._jac_com, self._extra_weight
 
     def robot_bias(self) -> np.ndarray:
-        """Bias forces h(q, q̇) of the robot alone [N m]: ``qfrc_bias`` without the
-        weight of the operator's hand, which the robot's controller does not
-        know about (the person carries it)."""
+        """Bias forces h(q, q̇) of the robot alone [N m].
+
+        ``qfrc_bias`` without the weight of the operator's hand, which the
+        robot's controller does not know about (the person carries it).
+        """
         bias = self.data.qfrc_bias
         if self.extra_mass == 0.0:
             return bias
@@ -120,8 +124,9 @@ class PandaSim:
         return self._jacp @ self.data.qvel
 
     def ft_force(self) -> np.ndarray:
-        """Force on the handle measured at the F/T frame, world axes, with the
-        handle's own weight removed (the tool compensation of a real sensor) [N].
+        """Force on the handle at the F/T frame, in world axes, handle weight removed [N].
+
+        The weight removal is the tool compensation of a real sensor.
 
         MuJoCo's ``force`` sensor at a site of the handle gives, in the site
         frame, the force the parent (the sensor body) exerts on the handle
@@ -201,7 +206,7 @@ class PandaSim:
 
 @nb.njit(cache=True, nogil=True)
 def _ft_force(sensordata, adr, xmat, weight, out):  # pragma: no cover - compiled
-    """out = -(R f_site) - m_handle g, with R the row-major site rotation."""
+    """Out = -(R f_site) - m_handle g, with R the row-major site rotation."""
     for i in range(3):
         acc = 0.0
         for j in range(3):
