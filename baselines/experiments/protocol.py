@@ -79,6 +79,8 @@ class Protocol:
     def runs(self, population: tuple, seed: int, updaters: tuple[str, ...] | None = None,
              operator: str = "scripted", reference: str = "static") -> list[RunSpec]:  # fmt: skip
         """Every run of the protocol; run seeds derive from ``seed`` and the run's place."""
+        if self.repetitions > 9 or self.n_users > 100:
+            raise VFError("run seeds are unique for at most 9 repetitions and 100 users")
         specs = []
         for task, users, duration, hands in (
             ("center_reaching", self.reaching_users(population), self.reaching_duration, ("dominant",)),

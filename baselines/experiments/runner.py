@@ -7,7 +7,8 @@ last, so a run counts as done exactly when its row exists. Re-running a
 sweep skips the done runs; an interruption (Ctrl-C, a killed process)
 loses at most the runs in flight and never leaves a corrupt file. The
 results table ``<out>/results.csv`` is rebuilt from the rows, so it can
-neither lose nor duplicate a run.
+neither lose nor duplicate a run. Run one sweep per output directory at a
+time (a starting sweep removes the temporary files it finds there).
 """
 
 from __future__ import annotations

@@ -17,7 +17,8 @@ M⁻¹Jᵀ, so M⁻¹ itself is never formed). The term -Jᵀ F cancels the
 measured external force at the EE (Siciliano et al., Sec. 9.3, inverse
 dynamics with contact-force compensation), so the EE follows the
 admittance's μ̂ instead of yielding to the push; pass F = 0 to leave it
-out. Torques are clipped to the limits.
+out. The J̇q̇ term of the task acceleration is neglected (it is small at
+hand speeds; the feedback absorbs it). Torques are clipped to the limits.
 
 Pure arrays in, torques out: MuJoCo is used only by the caller (which
 supplies J from ``mj_jacSite`` and J M⁻¹ from ``mj_solveM``).
