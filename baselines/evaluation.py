@@ -9,10 +9,9 @@ import gymnasium as gym
 import numpy as np
 
 import vf_envs  # noqa: F401  (registers the env ids)
+from vf_envs.registration import TASK_ENV_IDS as ENV_IDS
 
 __all__ = ["evaluate_operator"]
-
-ENV_IDS = {"center_reaching": "vf_envs/CenterReaching-v0", "target_following": "vf_envs/TargetFollowing-v0"}
 
 
 def evaluate_operator(

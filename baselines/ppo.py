@@ -26,7 +26,6 @@ exactly as ``gym.make`` returns them.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import pickle
@@ -41,8 +40,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from baselines._common import OneLineParser, observation_batch, package_versions
 from vf_envs import VFError
 from vf_envs._io import atomic_write
+from vf_envs.registration import TASK_ENV_IDS
 
 __all__ = [
     "PPO_DEFAULTS",
@@ -54,7 +55,8 @@ __all__ = [
     "train",
 ]
 
-ENV_IDS = {"center_reaching": "vf_envs:vf_envs/CenterReaching-v0", "target_following": "vf_envs:vf_envs/TargetFollowing-v0"}
+# "module:id": a spawned worker imports vf_envs (registering the ids) before making the env.
+ENV_IDS = {task: f"vf_envs:{env_id}" for task, env_id in TASK_ENV_IDS.items()}
 #: Policy observation (all relative, so the policy does not depend on where on the curve it is):
 #: seen error (target or sub-goal minus EE, delayed), seen target velocity, hand velocity (now),
 #: force on the hand / max_force (now), hand displacement since the seen instant (now - seen).
@@ -255,26 +257,14 @@ def train(task: str, updater: str, timesteps: int, seed: int, out: str | os.Path
         "task": task, "updater": updater, "timesteps": int(timesteps), "seed": seed, "n_envs": n_envs,
         "ppo": cfg, "observation": asdict(observation), "agent_dt": base.agent_dt, "max_force": base.max_force,
         "wall_s": round(wall, 1), "env_steps_per_s": round(model.num_timesteps / wall, 1),
-        "num_timesteps": int(model.num_timesteps), "command": command, "versions": _versions(),
+        "num_timesteps": int(model.num_timesteps), "command": command,
+        "versions": package_versions(("vf-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")),
     }  # fmt: skip
     with atomic_write(out / "config.json") as fh:
         json.dump(meta, fh, indent=2)
     venv.close()
     eval_env.close()
     _learning_curve(out)
-    return out
-
-
-def _versions() -> dict[str, str]:
-    from importlib import metadata
-
-    names = ("vf-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")
-    out = {}
-    for n in names:
-        try:
-            out[n] = metadata.version(n)
-        except metadata.PackageNotFoundError:
-            out[n] = "not installed"
     return out
 
 
@@ -357,22 +347,12 @@ class PPOOperator:
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
         """Action(s) for one env observation (12+,) or a batch (n, 12+)."""
-        obs = np.asarray(observation, dtype=np.float64)
-        batch = obs[None] if obs.ndim == 1 else obs
-        if batch.ndim != 2 or batch.shape[1] < 12 or not np.isfinite(batch).all():
-            raise VFError(f"observation must be finite with shape (12+,) or (n, 12+), got {obs.shape}")
-        starts = np.zeros(len(batch), bool) if episode_start is None else np.broadcast_to(episode_start, len(batch))
-        while len(self._observers) < len(batch):
-            self._observers.append(None)
-        rows = []
-        for i, row in enumerate(batch):
-            if self._observers[i] is None or starts[i]:
-                self._observers[i] = self._observer()
-            rows.append(self._observers[i](row))
+        batch, single = observation_batch(observation, episode_start, self._observers, self._observer)
+        rows = [observer(row) for observer, row in zip(self._observers, batch)]
         normed = np.clip((np.array(rows) - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
         actions, _ = self.model.predict(normed, deterministic=deterministic)
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
-        return (actions[0] if obs.ndim == 1 else actions), state
+        return (actions[0] if single else actions), state
 
 
 def shipped_policy_dir(task: str) -> Path:
@@ -381,14 +361,9 @@ def shipped_policy_dir(task: str) -> Path:
 
 
 # -------------------------------------------------------------------- CLI
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # noqa: D102
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``vf-train``."""
-    p = _Parser(prog="vf-train", description="Train a PPO operator (stable-baselines3) on one task.")
+    p = OneLineParser(prog="vf-train", description="Train a PPO operator (stable-baselines3) on one task.")
     p.add_argument("--task", required=True, choices=sorted(ENV_IDS))
     p.add_argument("--updater", default="lqt", help="phase updater of the env (gn, lqt, vm, gc, ...)")
     p.add_argument("--timesteps", type=int, required=True, help="total env steps (all envs)")

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines._common import observation_batch
 from baselines.profiles import OperatorProfile
 from vf_envs import VFError
 
@@ -100,20 +101,14 @@ class ScriptedOperator(abc.ABC):
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         """Action(s) for one observation (12+,) or a batch (n, 12+)."""
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs[None] if single else obs
-        if batch.ndim != 2 or batch.shape[1] < 12 or not np.isfinite(batch).all():
-            raise VFError(f"observation must be finite with shape (12+,) or (n, 12+), got {obs.shape}")
-        starts = np.zeros(len(batch), dtype=bool) if episode_start is None else np.broadcast_to(episode_start, len(batch))
-        while len(self._memories) < len(batch):
-            self._memories.append(None)
+        batch, single = observation_batch(observation, episode_start, self._memories, self._new_memory)
         actions = np.empty((len(batch), 3), dtype=np.float32)
         for i, row in enumerate(batch):
-            if self._memories[i] is None or starts[i]:
-                self._memories[i] = _Memory(np.random.default_rng(self._seed_sequence.spawn(1)[0]))
             actions[i] = self._act(self._memories[i], row)
         return (actions[0] if single else actions), state
+
+    def _new_memory(self) -> _Memory:
+        return _Memory(np.random.default_rng(self._seed_sequence.spawn(1)[0]))
 
     # ---------------------------------------------------------- the person
     def _act(self, mem: _Memory, obs: np.ndarray) -> np.ndarray:

@@ -15,9 +15,11 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "register_envs"]
+__all__ = ["ENV_IDS", "TASK_ENV_IDS", "register_envs"]
 
 ENV_IDS = ("vf_envs/CenterReaching-v0", "vf_envs/TargetFollowing-v0")
+#: The env id of each task name.
+TASK_ENV_IDS = {"center_reaching": ENV_IDS[0], "target_following": ENV_IDS[1]}
 _ENTRY = "vf_envs.envs.vf_env:VirtualFixtureEnv"
 
 

@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+from baselines._common import OneLineParser
 from baselines.experiments.protocol import PROTOCOLS, TASK_UPDATERS
 from baselines.experiments.report import write_report
 from baselines.experiments.runner import load_results, run_sweep
@@ -21,15 +22,8 @@ from vf_envs import VFError
 ALL_UPDATERS = tuple(sorted({u for us in TASK_UPDATERS.values() for u in us}))
 
 
-class _Parser(argparse.ArgumentParser):
-    """Bad arguments: one line on stderr, exit status 2."""
-
-    def error(self, message: str):  # noqa: D102
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = OneLineParser(
         prog="vf-report",
         description="Compare phase updaters (GN, LQT, VM, GC) on the paper's center-reaching and target-following "
         "tasks with simulated users; writes report.md, summary.json and figures.",

@@ -29,12 +29,12 @@ import math
 import platform
 import subprocess
 from collections.abc import Sequence
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from baselines._common import package_versions
 from baselines.experiments.runner import NEAR_CENTRE, load_log
 from vf_envs._io import atomic_write, json_safe
 from vf_envs.curves import library
@@ -78,8 +78,13 @@ def _sorted_updaters(names) -> list[str]:
     return sorted(set(names), key=lambda n: (_ORDER.index(n) if n in _ORDER else len(_ORDER), n))
 
 
-def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: int) -> dict[str, Any]:
-    """The summary.json content (see the module docstring)."""
+def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: int,
+              rates: dict[str, tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, Any]:  # fmt: skip
+    """The summary.json content (see the module docstring).
+
+    ``rates``, if given, is filled with the pooled center-reaching force
+    rates per updater (for the figures, so the logs are read once).
+    """
     summary: dict[str, Any] = {"protocol": protocol, "seed": seed, "target_following": {}, "center_reaching": {}}
     tf = [r for r in rows if r["task"] == "target_following"]
     for upd in _sorted_updaters(r["updater"] for r in tf):
@@ -94,6 +99,8 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
     for upd in _sorted_updaters(r["updater"] for r in cr):
         sel = [r for r in cr if r["updater"] == upd]
         mod, ang = _pooled_rates(sel, runs_dir)
+        if rates is not None:
+            rates[upd] = (mod, ang)
         summary["center_reaching"][upd] = {
             "force_rate_abs": rate_stats(mod).as_dict(),
             "force_rate_angle": rate_stats(ang).as_dict(),
@@ -195,7 +202,7 @@ def _excerpt_near_centre(log: dict[str, np.ndarray], goal: np.ndarray, seconds: 
     return slice(start, start + n)
 
 
-def _figure5(cr_rows, runs_dir: Path, path: Path) -> None:
+def _figure5(cr_rows, runs_dir: Path, path: Path, rates: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -217,7 +224,7 @@ def _figure5(cr_rows, runs_dir: Path, path: Path) -> None:
     mods, angs = {}, {}
     for upd in updaters:
         sel = [r for r in cr_rows if r["updater"] == upd]
-        mods[upd], angs[upd] = _pooled_rates(sel, runs_dir)
+        mods[upd], angs[upd] = rates[upd]
         log = load_log(runs_dir / f"{sel[0]['run_id']}.npz")
         part = _excerpt_near_centre(log, goal)
         x = log["x"][part]
@@ -320,13 +327,7 @@ def _paper(upd: str, key: str) -> str:
 
 def _versions() -> str:
     names = ("vf-envs", "numpy", "scipy", "numba", "mujoco", "gymnasium", "matplotlib")
-    parts = []
-    for n in names:
-        try:
-            parts.append(f"{n} {metadata.version(n)}")
-        except metadata.PackageNotFoundError:
-            parts.append(f"{n} (not installed)")
-    return ", ".join(parts) + f"; Python {platform.python_version()}"
+    return ", ".join(f"{n} {v}" for n, v in package_versions(names).items()) + f"; Python {platform.python_version()}"
 
 
 def _commit() -> str:
@@ -408,7 +409,8 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
         raise ValueError("no finished runs to report on")
     kinds = sorted({r.get("operator", "scripted") for r in rows}, key=lambda k: (k != "scripted", k))
     by_kind = {k: [r for r in rows if r.get("operator", "scripted") == k] for k in kinds}
-    summaries = {k: summarize(by_kind[k], runs_dir, protocol, seed) for k in kinds}
+    rates: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {k: {} for k in kinds}
+    summaries = {k: summarize(by_kind[k], runs_dir, protocol, seed, rates[k]) for k in kinds}
     summary = dict(summaries[kinds[0]])
     summary["operator"] = kinds[0]
     summary["operators"] = {k: {key: s[key] for key in ("target_following", "center_reaching")}
@@ -423,7 +425,7 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
             tf_rows = [r for r in by_kind[k] if r["task"] == "target_following"]
             if cr_rows:
                 figure_names.append((f"Fig. 5 analogue ({k})", f"fig5_center_reaching{suffix}.png"))
-                _figure5(cr_rows, runs_dir, out / figure_names[-1][1])
+                _figure5(cr_rows, runs_dir, out / figure_names[-1][1], rates[k])
             if tf_rows:
                 figure_names.append((f"Fig. 6 analogue ({k})", f"fig6_target_following{suffix}.png"))
                 _figure6(tf_rows, runs_dir, out / figure_names[-1][1])

@@ -34,10 +34,11 @@ from baselines.scripted import make_scripted_operator
 from vf_envs import VFError
 from vf_envs._io import atomic_write, json_safe
 from vf_envs.metrics import dimensionless_squared_jerk, force_rates, holding_force, rate_stats
+from vf_envs.registration import TASK_ENV_IDS
 
 __all__ = ["LOG_FIELDS", "SENSOR_NOISE", "execute_run", "load_log", "load_results", "run_metrics", "run_sweep"]
 
-ENV_IDS = {"center_reaching": "vf_envs/CenterReaching-v0", "target_following": "vf_envs/TargetFollowing-v0"}
+ENV_IDS = TASK_ENV_IDS
 #: Signals kept in a run's log (per physics tick).
 LOG_FIELDS = ("time", "x", "force", "hand_force", "s", "sdot", "sddot", "mu", "mu_hat", "target")
 _EXACT_FIELDS = ("time", "x", "s", "sdot", "sddot")
