@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from vf_envs import VFError
 from vf_envs.curves import Curve
 from vf_envs.curves.synthetic import SHAPES, fit_errors, noisy_demonstration
 
@@ -168,3 +169,26 @@ def test_tolerance_and_n_basis_override_the_criterion():
     tol = Curve.from_demonstration(demo, 0.005, tolerance=1e-3)
     assert tol.fit_report.criterion == "tolerance"
     assert tol.fit_report.scores[-1][2] <= 1e-3  # the accepted candidate met the tolerance
+
+
+@pytest.mark.parametrize("n_points", [5, 7, 10])
+def test_a_short_sparse_recording_gives_a_curve_as_long_as_its_samples(n_points):
+    """A 2.5 cm half ellipse recorded at n_points, Δ = 5 mm: 20 bins. GCV keeps at most half as many functions.
+
+    With sizes up to n - 1 it chose 19 Bernstein functions and the curve came out 20-50x too long. The Δ-chords
+    sample 2 cm of the 2.55 cm path (the tail shorter than Δ is not a sample, eq. 1), so the fit is that long.
+    """
+    t = np.linspace(0.0, np.pi, n_points)
+    curve = Curve.from_points(np.c_[0.01 * np.cos(t), 0.006 * np.sin(t), 0 * t], 0.005)
+    report = curve.fit_report
+    assert 2 * report.n_basis <= report.n_points
+    assert all(2 * size <= report.n_points for _, size, _ in report.scores)
+    assert curve.length == pytest.approx(0.0203, rel=0.03)
+    assert report.residual_max < 0.5e-3
+
+
+def test_a_fit_much_longer_than_its_samples_is_refused():
+    """A fixed basis too large for the data oscillates between it; that is an error, not a curve."""
+    t = np.linspace(0.0, np.pi, 7)
+    with pytest.raises(VFError, match="oscillates between the data"):
+        Curve.from_points(np.c_[0.01 * np.cos(t), 0.006 * np.sin(t), 0 * t], 0.005, basis="bernstein", n_basis=19)

@@ -20,7 +20,10 @@ II-A, eqs. 1-3; the choices and their measurements are in docs/design.md §2):
    1979), GCV(p) = n·RSS_p / (n - p)², over the paper's global Bernstein
    basis (6 to 30 functions) and quintic B-splines on uniform knots (knot
    interval from L/2 down to 2Δ, the smallest feature the spacing can
-   carry), with the one-standard-error rule (Breiman et al. 1984; Hastie,
+   carry), never more functions than half the points (GCV's denominator
+   (n - p)² makes its score erratic as p nears n: on a 2.5 cm path of 20
+   bins a 19-function Bernstein fit was chosen and came out 20-50x too
+   long), with the one-standard-error rule (Breiman et al. 1984; Hastie,
    Tibshirani & Friedman, ESL §7.10): the smallest basis whose score is
    within the sampling error of the best, √(2 / (n d)) relative for n
    points in d varying axes. GCV targets the position error, and its score
@@ -183,12 +186,12 @@ def _bspline_size(length: float, interval: float, degree: int) -> int:
 def _gcv_candidates(basis: str, length: float, spacing: float, degree: int, n: int) -> list[tuple[str, int]]:
     out: list[tuple[str, int]] = []
     if basis in ("auto", "bernstein"):
-        out += [("bernstein", k) for k in range(6, MAX_BERNSTEIN_BASIS + 1) if k < n]
+        out += [("bernstein", k) for k in range(6, MAX_BERNSTEIN_BASIS + 1) if 2 * k <= n]
     if basis in ("auto", "bspline"):
         interval = length / 2.0
         while True:
             size = _bspline_size(length, max(interval, 2.0 * spacing), degree)
-            if size >= n:
+            if 2 * size > n:
                 break
             if not out or out[-1] != ("bspline", size):
                 out.append(("bspline", size))
@@ -474,6 +477,7 @@ def fit_points(
         u0 = np.full_like(u_chord, np.nan)
         u0[inside] = _project_on_curve(guide, dense_x[inside], u_chord[inside], window=spacing)
         fit_u, fit_x = _bin(u0, dense_x, width)
+        fit_u = np.clip(fit_u, 0.0, domain)  # a bin's mean of values <= domain can round above it
         kind, size, seg, criterion, scores = _select(fit_u, fit_x, domain, n_basis=n_basis, tolerance=tolerance, **select)
         data_name = "recording"
     length_before = seg.length
@@ -486,6 +490,9 @@ def fit_points(
     else:
         speed_error = _speed_error(seg)
         coords = fit_u
+    if seg.length > 2.0 * domain:  # a guard: a sound fit is about as long as the Δ-chords it fits
+        raise VFError(f"the {kind} fit (N = {size}) is {seg.length:.4g} m long against {domain:.4g} m of sampled path: "
+                      "it oscillates between the data; use fewer basis functions (n_basis) or a smaller spacing")  # fmt: skip
     deg = final_size - 1 if kind == "bernstein" else degree
     dist = np.linalg.norm(_evaluate(seg, coords)[:, 0] - fit_x, axis=1)
     n = fit_u.shape[0]

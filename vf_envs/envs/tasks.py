@@ -292,6 +292,6 @@ def make_task(task: str | Task) -> Task:
     """A task instance from a registered name, or the instance itself."""
     if isinstance(task, Task):
         return task
-    if task not in TASKS:
+    if not isinstance(task, str) or task not in TASKS:
         raise VFError(f"unknown task {task!r}; available: {', '.join(TASKS)}")
     return TASKS[task]()

@@ -45,6 +45,13 @@ RECORD_FIELDS = ("time", "x", "xdot", "x_true", "force", "hand_force", "s", "sdo
 _POS_BOUND, _VEL_BOUND = 2.0, 10.0
 
 
+#: [s] the physics step allowed (MuJoCo's explicit integration of the stiff admittance loop and the
+#: hand's discretised filters need a short step; 1 ms is the default and the paper's control rate).
+PHYSICS_DT_RANGE = (1e-5, 0.01)
+#: [s] the longest agent step (one observation and action).
+MAX_AGENT_DT = 1.0
+
+
 def _ratio(name: str, period: float, base: float, base_name: str) -> int:
     k = round(period / base)
     if k < 1 or not math.isclose(period, k * base, rel_tol=1e-9, abs_tol=1e-12):
@@ -160,8 +167,9 @@ class VirtualFixtureEnv(gym.Env):
     ``updater`` (any of :func:`vf_envs.phase.available_updaters`; "gc": no fixture);
     ``updater_kwargs`` (options of the updater; the LQT's default to the
     task's ``lqt_options``); ``curve`` (a Curve or a library name); ``physics_dt``
-    (1 ms), ``control_dt`` (= physics_dt), ``updater_dt`` (the updater's
-    own), ``agent_dt`` (20 ms) -- each a multiple of the previous;
+    (1 ms; 10 µs to 10 ms), ``control_dt`` (= physics_dt), ``updater_dt``
+    (the updater's own), ``agent_dt`` (20 ms; at most 1 s) -- each a
+    multiple of the previous;
     ``action_mode``, ``hand_reach`` (0.1 m), ``max_force`` (40 N);
     ``operator_profile`` (an ArmImpedance, a mapping of its fields, or an
     object with an ``arm`` attribute); ``admittance`` (AdmittanceConfig or
@@ -241,9 +249,14 @@ class VirtualFixtureEnv(gym.Env):
 
         # Rates: physics <= control <= updater, control <= agent.
         self.physics_dt = positive_float("physics_dt", physics_dt)
+        if not PHYSICS_DT_RANGE[0] <= self.physics_dt <= PHYSICS_DT_RANGE[1]:
+            raise VFError(f"physics_dt={self.physics_dt} s is outside [{PHYSICS_DT_RANGE[0]}, {PHYSICS_DT_RANGE[1]}] s "
+                          "(the controller and the hand model are made for a 1 ms step)")  # fmt: skip
         self.control_dt = self.physics_dt if control_dt is None else positive_float("control_dt", control_dt)
         self._n_control = _ratio("control_dt", self.control_dt, self.physics_dt, "physics_dt")
         self.agent_dt = positive_float("agent_dt", agent_dt)
+        if self.agent_dt > MAX_AGENT_DT:
+            raise VFError(f"agent_dt={self.agent_dt} s exceeds {MAX_AGENT_DT} s (one step of the operator)")
         self._n_agent = _ratio("agent_dt", self.agent_dt, self.physics_dt, "physics_dt")
         _ratio("agent_dt", self.agent_dt, self.control_dt, "control_dt")
 
@@ -293,8 +306,8 @@ class VirtualFixtureEnv(gym.Env):
         self._encoders = JointEncoders(self.sensor_noise, self.physics_dt)
         self._no_noise = np.zeros((self._n_agent, NOISE_CHANNELS))
         self._setup_loop()
+        SceneRenderer(self.sim.model, np.zeros((0, 3)), width, height, camera)  # validates the arguments
         self._width, self._height, self._camera = int(width), int(height), camera
-        SceneRenderer(self.sim.model, np.zeros((0, 3)), self._width, self._height, camera)  # validates the arguments
         self._renderer = None
 
         n_obs = OBS.size(self.observe_phase)

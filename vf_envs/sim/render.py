@@ -55,6 +55,11 @@ class SceneRenderer:
         shadows: bool = False,
     ) -> None:
         limit_w, limit_h = model.vis.global_.offwidth, model.vis.global_.offheight
+        for name, value in (("width", width), ("height", height)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise VFError(f"{name} must be an integer number of pixels, got {value!r}")
+        if not isinstance(camera, str):
+            raise VFError(f"camera must be a camera's name, got {camera!r}")
         if not (0 < width <= limit_w and 0 < height <= limit_h):
             raise VFError(f"width x height must be within 1..{limit_w} x 1..{limit_h}, got {width} x {height}")
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
