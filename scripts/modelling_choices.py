@@ -7,12 +7,18 @@ relative form's tangential dynamics are M(1 - R/r)ẍ + B(1 - R/r)ẋ = F for a
 phase that projects exactly (eq. 10 on a circle), so a kick inside the arc
 (r < R) does not die out.
 
+``random-hand``: :class:`baselines.random_hand.RandomHandOperator` (a smooth
+random hand, no bursts) on each task, updater and admittance form: physics
+failures in ``--episodes`` episodes of the task's length, and the median time
+to a failure.
+
 ``filter``: the paper's scripted users with the relative form, with and without
 the ṡ, s̈ low-pass (``reference_cutoff``) and the measurement noise: mean ‖F‖,
 DSJ(ẍ) (target following) or the near-EDS p95 of d∠F/dt (center reaching),
 and physics failures per updater.
 
     python scripts/modelling_choices.py stability
+    python scripts/modelling_choices.py random-hand
     python scripts/modelling_choices.py filter --task center_reaching
 """
 
@@ -28,8 +34,10 @@ from tqdm import tqdm
 import vf_envs  # noqa: F401
 from baselines.experiments.runner import run_metrics
 from baselines.profiles import sample_population
+from baselines.random_hand import RandomHandOperator
 from baselines.scripted import make_scripted_operator
 from vf_envs.curves import Curve
+from vf_envs.envs.tasks import make_task
 from vf_envs.registration import TASK_ENV_IDS
 
 ARC_RADIUS = 0.15
@@ -77,6 +85,30 @@ def stability(args: argparse.Namespace) -> None:
         tqdm.write(f"| {form} | {updater} | {ratio:g} | {cells} |")
 
 
+def random_hand(args: argparse.Namespace) -> None:
+    print(f"random hand (persistence 0.95, step 0.15, no bursts), {args.episodes} episodes per row, seeds from 0")
+    print("| task | form | updater | physics failures | median time to failure [s] | failure kinds |")
+    print("|---|---|---|---|---|---|")
+    cases = [(t, f, u) for t in sorted(TASK_ENV_IDS) for f in ("relative", "static") for u in make_task(t).updaters]
+    for task, form, updater in tqdm(cases, disable=args.no_progress, leave=False):
+        env = gym.make(TASK_ENV_IDS[task], updater=updater, reference=form)
+        times, kinds = [], set()
+        for episode in range(args.episodes):
+            obs, _ = env.reset(seed=episode)
+            hand = RandomHandOperator(env.action_space, episode)
+            for k in range(env.spec.max_episode_steps):
+                obs, _, terminated, truncated, info = env.step(hand.predict(obs)[0])
+                if terminated:
+                    times.append((k + 1) * env.unwrapped.agent_dt)
+                    kinds.add(info["failure"].split(" (")[0])
+                if terminated or truncated:
+                    break
+        env.close()
+        median = f"{np.median(times):.2f}" if times else "-"
+        tqdm.write(f"| {task} | {form} | {updater} | {len(times)} of {args.episodes} | {median} | "
+                   f"{'; '.join(sorted(kinds)) or '-'} |")  # fmt: skip
+
+
 def filter_effect(args: argparse.Namespace) -> None:
     task = args.task
     users = sample_population(args.seed)
@@ -121,12 +153,14 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="what", required=True)
     p = sub.add_parser("stability", help="kick response inside and outside a bend, both forms")
     p.add_argument("--ratios", default="0.5,0.8,0.95,1.1,1.3", help="r/R values, comma-separated")
+    p = sub.add_parser("random-hand", help="physics failures under a smooth random hand, every updater and form")
+    p.add_argument("--episodes", type=int, default=6, help="episodes per task, form and updater (default 6)")
     p = sub.add_parser("filter", help="the ṡ, s̈ low-pass of the relative form, with and without noise")
     p.add_argument("--task", choices=sorted(TASK_ENV_IDS), default="target_following")
     p.add_argument("--seed", type=int, default=0, help="population and operator seed (default 0)")
     args = parser.parse_args(argv)
     try:
-        stability(args) if args.what == "stability" else filter_effect(args)
+        {"stability": stability, "random-hand": random_hand, "filter": filter_effect}[args.what](args)
     except ValueError as exc:
         print(f"modelling_choices: {exc}", file=sys.stderr)
         return 2

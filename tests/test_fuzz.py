@@ -1,8 +1,9 @@
 """Fuzzing the public entry points: a generated input gives a correct result or a VFError, never another exception.
 
 Hypothesis draws 200 inputs per entry point (``FUZZ``; set ``VF_FUZZ_EXAMPLES`` for a deeper run). Each call
-must also end within ``LIMIT`` seconds (a bound against hangs, two orders above the typical time, so that a busy
-machine does not fail it). Inputs mix valid values, edge cases (0, negative, NaN, inf, huge, empty) and wrong types.
+must also end within ``LIMIT`` seconds, a curve fit within ``CURVE_LIMIT`` (bounds against hangs, far above the
+typical time, so that a busy machine does not fail them). Inputs mix valid values, edge cases (0, negative, NaN,
+inf, huge, empty) and wrong types.
 """
 
 import os
@@ -26,6 +27,8 @@ EXAMPLES = int(os.environ.get("VF_FUZZ_EXAMPLES", "200"))  # a deeper run: VF_FU
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                          HealthCheck.function_scoped_fixture])  # fmt: skip
 LIMIT = 10.0  # [s] per call
+#: [s] per curve fit: the largest generated curve (15.8 m at Δ = 2 mm, 7 900 samples) takes 7.7 s on an idle core
+CURVE_LIMIT = 60.0
 
 special = st.sampled_from([0.0, -0.0, 1e-300, -1.0, 1e12, -1e12, float("nan"), float("inf"), float("-inf")])
 number = st.one_of(st.floats(-10.0, 10.0), special, st.integers(-5, 5))
@@ -33,15 +36,15 @@ anything = st.one_of(number, st.none(), st.booleans(), st.text(max_size=5), st.l
                      st.dictionaries(st.text(max_size=3), number, max_size=2), st.complex_numbers(max_magnitude=5))  # fmt: skip
 
 
-def _call(fn, *args, **kwargs):
-    """fn(...) or the VFError it raises; anything else fails the test; so does taking longer than LIMIT."""
+def _call(fn, *args, limit=LIMIT, **kwargs):
+    """fn(...) or the VFError it raises; anything else fails the test; so does taking longer than ``limit``."""
     start = time.perf_counter()
     try:
         return fn(*args, **kwargs)
     except VFError as exc:
         return exc
     finally:
-        assert time.perf_counter() - start < LIMIT, f"{fn.__name__} took {time.perf_counter() - start:.1f} s"
+        assert time.perf_counter() - start < limit, f"{fn.__name__} took {time.perf_counter() - start:.1f} s"
 
 
 def _smooth(n, scale, noise, seed):
@@ -63,7 +66,7 @@ spacing = st.one_of(st.sampled_from([0.002, 0.005, 0.02]), number, anything)
 @FUZZ
 @given(points, spacing)
 def test_curve_from_points(pts, dx):
-    out = _call(Curve.from_points, pts, dx)
+    out = _call(Curve.from_points, pts, dx, limit=CURVE_LIMIT)
     if isinstance(out, Curve):
         assert np.isfinite(out.length) and out.length > 0
         s = np.linspace(0.0, out.length, 7)
@@ -73,7 +76,7 @@ def test_curve_from_points(pts, dx):
 @FUZZ
 @given(points, spacing, st.one_of(st.none(), st.sampled_from(["auto", "bernstein", "bspline"]), anything))
 def test_curve_from_samples(pts, dx, basis):
-    out = _call(Curve.from_samples, pts, dx, basis=basis)
+    out = _call(Curve.from_samples, pts, dx, basis=basis, limit=CURVE_LIMIT)
     if isinstance(out, Curve):
         assert np.isfinite(out.position(np.linspace(0.0, out.length, 5))).all()
 
@@ -96,7 +99,7 @@ def test_load_demonstration_and_curve_from_csv(tmp_path_factory, text, broken_ut
     demo = _call(load_demonstration, path)
     if not isinstance(demo, VFError):
         assert np.isfinite(demo.points).all() and len(demo.points) >= 2
-    curve = _call(Curve.from_csv, path)
+    curve = _call(Curve.from_csv, path, limit=CURVE_LIMIT)
     assert isinstance(curve, (Curve, VFError))
 
 

@@ -1,9 +1,9 @@
 """Soak: a million agent steps with every fixture; nothing non-finite, no memory growth (slow marker).
 
 Four environments (Gauss-Newton, LQT, virtual mechanism and the null fixture, alternating between the two tasks)
-take turns, one episode each, until ``SOAK_STEPS`` agent steps are done in total. The operator is a seeded random
-one: a smooth random hand (an Ornstein-Uhlenbeck process in the action box) with bang-bang bursts (a corner of the
-box held for 10-100 steps), so that some episodes run to their time limit and others end in a physics failure
+take turns, one episode each, until ``SOAK_STEPS`` agent steps are done in total. The operator is
+:class:`baselines.random_hand.RandomHandOperator`: a smooth random hand with bang-bang bursts (a corner of the box
+held for 10-100 steps), so that some episodes run to their time limit and others end in a physics failure
 (Gauss-Newton under the default relative form diverges within a second of such a hand; docs/design.md §7.2).
 Every observation, reward and numeric ``info`` value must be finite; the resident set size after the whole soak
 may exceed the one after the warm-up by less than 5 %.
@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import vf_envs  # noqa: F401
+from baselines.random_hand import RandomHandOperator
 
 SOAK_STEPS = int(os.environ.get("VF_SOAK_STEPS", "1000000"))
 WARMUP = 0.05  # the first 5 % of the steps fill caches and allocators; RSS is compared from there
@@ -50,18 +51,11 @@ def soak(n_steps: int, seed: int = 0) -> dict:
             env = envs[episodes % len(envs)]
             obs, info = env.reset(seed=int(rng.integers(2**31)))
             assert np.isfinite(obs).all()
-            low, high = env.action_space.low, env.action_space.high
-            bang, smooth = 0, np.zeros(low.shape)
+            hand = RandomHandOperator(env.action_space, int(rng.integers(2**31)), burst_rate=0.003)
             while steps < n_steps:
-                smooth = np.clip(0.95 * smooth + 0.15 * rng.normal(size=low.shape), low, high)
-                if bang == 0 and rng.random() < 0.003:  # a bang-bang burst: a corner of the box for 10-100 steps
-                    bang, corner = int(rng.integers(10, 100)), np.where(rng.random(low.shape) < 0.5, low, high)
-                if bang:
-                    action, bang, bang_steps = corner, bang - 1, bang_steps + 1
-                else:
-                    action = smooth.astype(env.action_space.dtype)
-                obs, reward, terminated, truncated, info = env.step(action)
+                obs, reward, terminated, truncated, info = env.step(hand.predict(obs)[0])
                 steps += 1
+                bang_steps += hand.bursting
                 assert np.isfinite(obs).all() and np.isfinite(reward) and _finite_info(info), (steps, info)
                 if rss_warm is None and steps >= WARMUP * n_steps:
                     rss_warm = _rss_bytes()

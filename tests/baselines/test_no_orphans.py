@@ -1,4 +1,4 @@
-"""A killed sweep leaves no worker behind."""
+"""A killed sweep or trainer leaves no worker behind."""
 
 import os
 import signal
@@ -25,9 +25,8 @@ def _group(pgid):
     return out
 
 
-def test_kill_9_of_vf_report_leaves_no_worker_alive_after_5_s(tmp_path):
-    cmd = [sys.executable, "-m", "baselines.experiments.cli", "--workers", "2", "--users", "1", "--duration", "30",
-           "--updaters", "gn,lqt", "--out", str(tmp_path / "out"), "--no-progress", "--no-figures"]  # fmt: skip
+def _kill_9_leaves_no_worker(cmd):
+    """Start ``cmd`` in its own session, wait for its two workers, kill -9 it: its group is empty within 5 s."""
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.time() + 120
@@ -44,3 +43,15 @@ def test_kill_9_of_vf_report_leaves_no_worker_alive_after_5_s(tmp_path):
     finally:
         for pid in _group(proc.pid):
             os.kill(pid, signal.SIGKILL)
+
+
+def test_kill_9_of_vf_report_leaves_no_worker_alive_after_5_s(tmp_path):
+    _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.experiments.cli", "--workers", "2", "--users", "1",
+                              "--duration", "30", "--updaters", "gn,lqt", "--out", str(tmp_path / "out"),
+                              "--no-progress", "--no-figures"])  # fmt: skip
+
+
+def test_kill_9_of_vf_train_leaves_no_subprocess_env_alive_after_5_s(tmp_path):
+    _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.ppo", "--task", "target_following", "--updater", "gc",
+                              "--timesteps", "1000000", "--n-envs", "2", "--out", str(tmp_path / "out"),
+                              "--no-progress"])  # fmt: skip

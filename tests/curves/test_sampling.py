@@ -163,7 +163,7 @@ def test_a_recording_in_the_wrong_units_hits_the_sample_cap():
     """A 0.5 m path in millimetres read as metres asks for 10⁵ × more samples: refused with the numbers."""
     t = np.linspace(0.0, np.pi, 2000)
     pts_mm = 1000.0 * np.c_[0.1 * np.cos(t), 0.1 * np.sin(t), np.zeros_like(t)] * 1e4
-    with pytest.raises(VFError, match=r"more than the limit of 200000 \(positions must be in metres\)"):
+    with pytest.raises(VFError, match=r"more than the limit of 20000 \(positions must be in metres\)"):
         spatial_sampling(pts_mm, 0.005)
 
 

@@ -33,7 +33,7 @@ from vf_envs.curves import _kernels
 from vf_envs.curves.bases import BezierSegments
 from vf_envs.curves.demonstration import Demonstration, read_csv_table
 from vf_envs.curves.fitting import FitReport, _project_on_curve, fit_points, recording_noise
-from vf_envs.curves.sampling import spatial_sampling
+from vf_envs.curves.sampling import MAX_SAMPLES, spatial_sampling
 from vf_envs.errors import VFError
 
 __all__ = ["BASES", "ClosestPoint", "Curve"]
@@ -209,6 +209,8 @@ class Curve:
         as in :meth:`from_points`.
         """
         pts = points_array(samples, "samples")
+        if pts.shape[0] > MAX_SAMPLES:
+            raise VFError(f"{pts.shape[0]} samples, more than the limit of {MAX_SAMPLES} for one curve")
         spacing = positive_float("spacing", spacing)
         opts = _fit_options(basis, n_basis, degree, tolerance, reparametrize)
         gaps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
