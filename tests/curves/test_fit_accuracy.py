@@ -192,3 +192,20 @@ def test_a_fit_much_longer_than_its_samples_is_refused():
     t = np.linspace(0.0, np.pi, 7)
     with pytest.raises(VFError, match="oscillates between the data"):
         Curve.from_points(np.c_[0.01 * np.cos(t), 0.006 * np.sin(t), 0 * t], 0.005, basis="bernstein", n_basis=19)
+
+
+@pytest.mark.parametrize("n_points", [4, 5, 8])
+@pytest.mark.parametrize("spacing", [0.002, 0.005])
+def test_a_coarse_recording_gives_no_feature_finer_than_its_steps(n_points, spacing):
+    """A 3 cm arc (radius 1 cm) recorded at 4-8 points, 4-10 mm apart: the polyline's corners are not features.
+
+    Before the fit's resolution followed the recording's steps (and the samples filled stretches without data) the
+    curvature reached 1e4-1e6 1/m against the arc's 100 and the curve came out up to 2x too long.
+    """
+    t = np.linspace(0.0, np.pi, n_points)
+    pts = 0.01 * np.c_[np.cos(t), np.sin(t), 0.1 * t]
+    curve = Curve.from_points(pts, spacing)
+    path = np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))
+    s = np.linspace(0.0, curve.length, 2001)
+    assert curve.length <= path + spacing
+    assert np.abs(curve.curvature(s)).max() < 1200.0  # 1/m; a 1 cm arc has 100

@@ -12,15 +12,20 @@ II-A, eqs. 1-3; the choices and their measurements are in docs/design.md §2):
    width) is projected onto a smooth guide through the samples (FITPACK's
    smoothing spline with the smoothing condition set from the recording's
    noise, :func:`recording_noise`) and averaged in bins of Δ/5 along it; a
-   dwell fills one bin and weighs no more than any other.
+   dwell fills one bin and weighs no more than any other. Where no bin lies
+   within two bin widths of an SS sample (a recording sparser than Δ, often
+   at its ends) the sample itself stands in.
    :meth:`~vf_envs.curves.Curve.from_samples`, which has no recording,
    fits the samples themselves.
 3. **Basis and size by a stated criterion** (eq. 3 is the least-squares
    fit for a given basis): generalised cross-validation (Craven & Wahba
    1979), GCV(p) = n·RSS_p / (n - p)², over the paper's global Bernstein
    basis (6 to 30 functions) and quintic B-splines on uniform knots (knot
-   interval from L/2 down to 2Δ, the smallest feature the spacing can
-   carry), never more functions than half the points (GCV's denominator
+   interval from L/2 down to the resolution: 2Δ, the smallest feature the
+   spacing can carry, or twice the recording's median step if that is
+   coarser -- a sparse recording's polyline corners are not features; a
+   Bernstein basis gets at most as many functions as the quintic spline at
+   that interval), never more functions than half the points (GCV's denominator
    (n - p)² makes its score erratic as p nears n: on a 2.5 cm path of 20
    bins a 19-function Bernstein fit was chosen and came out 20-50x too
    long), with the one-standard-error rule (Breiman et al. 1984; Hastie,
@@ -183,19 +188,21 @@ def _bspline_size(length: float, interval: float, degree: int) -> int:
     return math.ceil(length / interval - 1e-9) + degree
 
 
-def _gcv_candidates(basis: str, length: float, spacing: float, degree: int, n: int) -> list[tuple[str, int]]:
+def _gcv_candidates(basis: str, length: float, resolution: float, degree: int, n: int) -> list[tuple[str, int]]:
+    """The (family, size) pairs GCV compares: no finer than ``resolution``, at most half of the ``n`` points."""
     out: list[tuple[str, int]] = []
-    if basis in ("auto", "bernstein"):
-        out += [("bernstein", k) for k in range(6, MAX_BERNSTEIN_BASIS + 1) if 2 * k <= n]
+    if basis in ("auto", "bernstein"):  # N functions resolve about L/N; as many as a quintic spline at that interval
+        largest = min(MAX_BERNSTEIN_BASIS, max(6, _bspline_size(length, resolution, 5)))
+        out += [("bernstein", k) for k in range(6, largest + 1) if 2 * k <= n]
     if basis in ("auto", "bspline"):
         interval = length / 2.0
         while True:
-            size = _bspline_size(length, max(interval, 2.0 * spacing), degree)
+            size = _bspline_size(length, max(interval, resolution), degree)
             if 2 * size > n:
                 break
             if not out or out[-1] != ("bspline", size):
                 out.append(("bspline", size))
-            if interval <= 2.0 * spacing:
+            if interval <= resolution:
                 break
             interval /= _KNOT_RATIO
     return out
@@ -213,8 +220,11 @@ def _evaluate(seg: BezierSegments, s: np.ndarray) -> np.ndarray:
     return out
 
 
-def _select(u, y, length, *, basis, spacing, degree, n_basis, tolerance):
-    """(kind, size, segments, criterion, scores) for data y at parameters u in [0, length]."""
+def _select(u, y, length, *, basis, spacing, degree, n_basis, tolerance, resolution=None):
+    """(kind, size, segments, criterion, scores) for data y at parameters u in [0, length].
+
+    ``resolution``: the finest feature GCV may fit [m] (default 2Δ).
+    """
     n = u.shape[0]
     if n_basis is not None:
         kind = basis if basis != "auto" else ("bernstein" if n_basis <= max(AUTO_BERNSTEIN_SIZES) else "bspline")
@@ -223,7 +233,7 @@ def _select(u, y, length, *, basis, spacing, degree, n_basis, tolerance):
     if tolerance is not None:
         return (*_tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores), "tolerance", tuple(scores))
     fits = []
-    for kind, size in _gcv_candidates(basis, length, spacing, degree, n):
+    for kind, size in _gcv_candidates(basis, length, resolution or 2.0 * spacing, degree, n):
         seg = _fit(kind, u, y, size, degree, length)
         rss = float(np.sum((_evaluate(seg, u)[:, 0] - y) ** 2))
         score = n * rss / (n - size) ** 2
@@ -408,6 +418,27 @@ def _bin(u: np.ndarray, x: np.ndarray, width: float) -> tuple[np.ndarray, np.nda
     return mean_u[order], mean_x[order]
 
 
+def _fill_gaps(u: np.ndarray, x: np.ndarray, sample_u: np.ndarray, samples: np.ndarray,
+               gap: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The bins, with the SS samples added where no bin lies within ``gap`` of them (sorted by u).
+
+    A sparse recording (points farther apart than Δ) leaves stretches of the
+    sampled path, often its ends, without a bin; a global basis fitted there
+    extrapolates (a 3 cm path of 4 points came out twice as long). The
+    samples are on the path, so they stand in for the missing bins.
+    """
+    if u.size == 0:
+        return sample_u, samples
+    right = np.clip(np.searchsorted(u, sample_u), 0, u.size - 1)  # u is sorted: the neighbours of each sample
+    nearest = np.minimum(np.abs(sample_u - u[right]), np.abs(sample_u - u[np.maximum(right - 1, 0)]))
+    add = nearest > gap
+    if not add.any():
+        return u, x
+    u, x = np.concatenate([u, sample_u[add]]), np.concatenate([x, samples[add]])
+    order = np.argsort(u, kind="stable")
+    return u[order], x[order]
+
+
 def _guide_curve(u: np.ndarray, samples: np.ndarray, noise_axes: np.ndarray) -> BezierSegments:
     """A smooth curve through the SS samples along which the recording is binned.
 
@@ -478,7 +509,13 @@ def fit_points(
         u0[inside] = _project_on_curve(guide, dense_x[inside], u_chord[inside], window=spacing)
         fit_u, fit_x = _bin(u0, dense_x, width)
         fit_u = np.clip(fit_u, 0.0, domain)  # a bin's mean of values <= domain can round above it
-        kind, size, seg, criterion, scores = _select(fit_u, fit_x, domain, n_basis=n_basis, tolerance=tolerance, **select)
+        fit_u, fit_x = _fill_gaps(fit_u, fit_x, data_u, data_x, 2.0 * width)
+        steps = np.linalg.norm(np.diff(rec_x, axis=0), axis=1)
+        steps = steps[steps > 0.0]
+        # A recording resolves nothing finer than its own steps: a polyline's corners are not features.
+        resolution = max(2.0 * spacing, 2.0 * float(np.median(steps))) if steps.size else 2.0 * spacing
+        kind, size, seg, criterion, scores = _select(fit_u, fit_x, domain, n_basis=n_basis, tolerance=tolerance,
+                                                     resolution=resolution, **select)  # fmt: skip
         data_name = "recording"
     length_before = seg.length
     final_size = size
