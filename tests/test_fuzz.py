@@ -12,7 +12,7 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -20,7 +20,7 @@ import vf_envs  # noqa: F401
 from baselines.experiments import cli
 from baselines.profiles import sample_population
 from vf_envs import VFError
-from vf_envs.curves import Curve, load_demonstration
+from vf_envs.curves import Curve, load_demonstration, spatial_sampling
 from vf_envs.phase import PhaseState, available_updaters, make_updater
 
 EXAMPLES = int(os.environ.get("VF_FUZZ_EXAMPLES", "200"))  # a deeper run: VF_FUZZ_EXAMPLES=2000
@@ -40,8 +40,11 @@ def _call(fn, *args, limit=LIMIT, **kwargs):
     """fn(...) or the VFError it raises; anything else fails the test; so does taking longer than ``limit``."""
     start = time.perf_counter()
     try:
-        return fn(*args, **kwargs)
+        out = fn(*args, **kwargs)
+        event(f"{fn.__name__}: a result")  # the tally: pytest --hypothesis-show-statistics
+        return out
     except VFError as exc:
+        event(f"{fn.__name__}: VFError")
         return exc
     finally:
         assert time.perf_counter() - start < limit, f"{fn.__name__} took {time.perf_counter() - start:.1f} s"
@@ -53,14 +56,32 @@ def _smooth(n, scale, noise, seed):
     return scale * np.c_[np.cos(t), np.sin(t), 0.1 * t] + rng.normal(0.0, noise, (n, 3))
 
 
-points = st.one_of(
-    hnp.arrays(np.float64, st.tuples(st.integers(0, 40), st.integers(1, 4)),
-               elements=st.one_of(st.floats(-1.0, 1.0), special)),  # fmt: skip
-    st.builds(_smooth, st.integers(2, 400), st.sampled_from([1e-4, 0.01, 0.2, 5.0]),
-              st.sampled_from([0.0, 1e-4, 1e-3]), st.integers(0, 3)),  # fmt: skip
-    anything,
-)
-spacing = st.one_of(st.sampled_from([0.002, 0.005, 0.02]), number, anything)
+# Plausible recordings (a 3 cm to 16 m helix arc, 2-400 points, up to 1 mm noise) and anything else.
+plausible = st.builds(_smooth, st.integers(2, 400), st.sampled_from([0.01, 0.2, 5.0]),
+                      st.sampled_from([0.0, 1e-4, 1e-3]), st.integers(0, 3))  # fmt: skip
+points = st.one_of(hnp.arrays(np.float64, st.tuples(st.integers(0, 40), st.integers(1, 4)),
+                              elements=st.one_of(st.floats(-1.0, 1.0), special)),
+                   st.builds(_smooth, st.integers(2, 50), st.just(1e-4), st.just(0.0), st.just(0)), plausible,
+                   anything)  # fmt: skip
+good_spacing = st.sampled_from([0.002, 0.005, 0.02])
+spacing = st.one_of(good_spacing, number, anything)
+
+
+def _check_curve(curve, recording, dx):
+    """A curve from a recording: finite, and no longer than the recording's path (plus one spacing)."""
+    assert np.isfinite(curve.length) and curve.length > 0
+    s = np.linspace(0.0, curve.length, 7)
+    assert np.isfinite(curve.position(s)).all() and np.isfinite(curve.curvature(s)).all()
+    path = float(np.sum(np.linalg.norm(np.diff(np.asarray(recording, dtype=np.float64), axis=0), axis=1)))
+    assert curve.length <= 1.01 * path + dx
+
+
+@FUZZ
+@given(plausible, good_spacing)
+def test_curve_from_plausible_recordings(pts, dx):
+    out = _call(Curve.from_points, pts, dx, limit=CURVE_LIMIT)
+    if isinstance(out, Curve):
+        _check_curve(out, pts, dx)
 
 
 @FUZZ
@@ -68,17 +89,16 @@ spacing = st.one_of(st.sampled_from([0.002, 0.005, 0.02]), number, anything)
 def test_curve_from_points(pts, dx):
     out = _call(Curve.from_points, pts, dx, limit=CURVE_LIMIT)
     if isinstance(out, Curve):
-        assert np.isfinite(out.length) and out.length > 0
-        s = np.linspace(0.0, out.length, 7)
-        assert np.isfinite(out.position(s)).all() and np.isfinite(out.curvature(s)).all()
+        _check_curve(out, np.asarray(pts, dtype=np.float64), dx)
 
 
 @FUZZ
-@given(points, spacing, st.one_of(st.none(), st.sampled_from(["auto", "bernstein", "bspline"]), anything))
+@given(st.one_of(plausible.map(lambda p: spatial_sampling(p, 0.005).points), points), st.one_of(st.just(0.005), spacing),
+       st.one_of(st.none(), st.sampled_from(["auto", "bernstein", "bspline"]), anything))  # fmt: skip
 def test_curve_from_samples(pts, dx, basis):
     out = _call(Curve.from_samples, pts, dx, basis=basis, limit=CURVE_LIMIT)
     if isinstance(out, Curve):
-        assert np.isfinite(out.position(np.linspace(0.0, out.length, 5))).all()
+        _check_curve(out, pts, dx)
 
 
 csv_cell = st.one_of(st.floats(-1.0, 1.0).map(lambda v: f"{v:.6g}"), st.sampled_from(["nan", "inf", "", "x", "1e400"]))

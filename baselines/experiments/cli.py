@@ -16,7 +16,7 @@ from pathlib import Path
 from baselines._common import OneLineParser
 from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, PROTOCOLS, SETTINGS
 from baselines.experiments.report import mark_stale, write_report
-from baselines.experiments.runner import load_results, report_settings, run_sweep
+from baselines.experiments.runner import BACKENDS, load_results, report_settings, run_sweep
 from baselines.profiles import sample_population
 from vf_envs import VFError
 from vf_envs.envs.tasks import TASKS
@@ -55,6 +55,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--reaching-goal", default="equidistant", choices=SETTINGS["reaching_goal"],
                    help="center reaching's goal: equidistant = the point whose distances to the arc vary least, the "
                    "EDS (default); osculating = the osculating centre of the arc's middle point (the paper's words)")  # fmt: skip
+    p.add_argument("--lqt-dt", default=SETTINGS["lqt_dt"][0], choices=SETTINGS["lqt_dt"],
+                   help="the LQT's Δt [s]; the window keeps its 0.5 s span (T_W = 0.5 s / Δt), solved every Δt "
+                   "(default 0.01)")  # fmt: skip
+    p.add_argument("--lqt-weights", default="paper", choices=SETTINGS["lqt_weights"],
+                   help="the LQT's Q: paper = Sec. IV's c1, c2, c3 (default); x<k> = all three times k (R / k)")  # fmt: skip
+    p.add_argument("--backend", default="local", choices=BACKENDS,
+                   help="local: worker processes on this machine (default); ray: Ray tasks (needs vf_envs[cluster])")  # fmt: skip
+    p.add_argument("--address", default=None,
+                   help="with --backend ray: the cluster's address ('auto': the cluster this machine belongs to); "
+                   "default: a local Ray instance with --workers CPUs")  # fmt: skip
     p.add_argument("--tasks", default=",".join(PAPER_TASKS),
                    help=f"comma-separated registered tasks (default: {','.join(PAPER_TASKS)}; a task of your own: "
                    "import the module that calls vf_envs.register_task with --import)")  # fmt: skip
@@ -88,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
             raise VFError(f"--tasks: unknown {bad}; registered: {', '.join(TASKS)}")
         if args.workers is not None and args.workers < 1:
             raise VFError(f"--workers must be >= 1, got {args.workers}")
+        if args.address and args.backend != "ray":
+            raise VFError("--address is for --backend ray")
         protocol = PROTOCOLS[args.protocol].override(args.users, args.duration, tasks=tasks)
         population = sample_population(args.seed, n=protocol.n_users)
         kinds = ("scripted", "ppo") if args.operator == "both" else (args.operator,)
@@ -111,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         failed = None
         try:
             rows = run_sweep(specs, args.out, args.seed, n_users=protocol.n_users, workers=args.workers,
-                             progress=not args.no_progress)  # fmt: skip
+                             progress=not args.no_progress, backend=args.backend, address=args.address)  # fmt: skip
         except RuntimeError as exc:  # some runs raised: report on the others, then say which failed
             failed = str(exc)
             ids = {s.run_id for s in specs}

@@ -35,10 +35,14 @@ SETTINGS: dict[str, tuple[str, ...]] = {
     "lqt_x_prediction": ("task", "constant_velocity", "hold"),
     "sensor_noise": ("on", "off"),
     "reaching_goal": ("equidistant", "osculating"),
+    "lqt_dt": ("0.01", "0.005", "0.002", "0.001"),
+    "lqt_weights": ("paper", "x0.25", "x0.5", "x2", "x4"),
 }
 #: Settings that only concern some updaters or tasks (left out of the other runs' ids).
 _APPLIES = {"lqt_x_prediction": lambda spec: spec.updater == "lqt",
-            "reaching_goal": lambda spec: spec.task == "center_reaching"}  # fmt: skip
+            "reaching_goal": lambda spec: spec.task == "center_reaching",
+            "lqt_dt": lambda spec: spec.updater == "lqt",
+            "lqt_weights": lambda spec: spec.updater == "lqt"}  # fmt: skip
 
 #: Shortest and longest run length a protocol accepts [s] (10 agent steps; an hour).
 MIN_DURATION, MAX_DURATION = 0.2, 3600.0
@@ -78,6 +82,11 @@ class RunSpec:
         reaching_goal: center reaching's goal, "equidistant" (the point whose
             distances to the arc vary least; the default) or "osculating"
             (the osculating centre of the chosen point, the paper's words).
+        lqt_dt: the LQT's Δt [s] as a string ("0.01", the default, ... "0.001");
+            the window keeps its span T_W·Δt (0.5 s: T_W = 50 at 10 ms, 500 at
+            1 ms; docs/design.md §3), and the solve runs every Δt.
+        lqt_weights: "paper" (the task's Q of Sec. IV-B/C) or "x<k>" (c1, c2,
+            c3 multiplied by k, which is R divided by k).
     """
 
     task: str
@@ -93,6 +102,8 @@ class RunSpec:
     lqt_x_prediction: str = "task"
     sensor_noise: str = "on"
     reaching_goal: str = "equidistant"
+    lqt_dt: str = "0.01"
+    lqt_weights: str = "paper"
 
     def __post_init__(self) -> None:
         for name, allowed in SETTINGS.items():

@@ -187,8 +187,8 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
 
 #: Row fields that describe a run rather than measure it.
 _BOOKKEEPING = {"run_id", "task", "updater", "operator", "reference", "curves", "lqt_x_prediction", "sensor_noise",
-                "reaching_goal", "user", "hand", "repetition", "seed", "duration", "expertise", "hand_side", "failure",
-                "simulated_s", "wall_s", "mean_iterations"}  # fmt: skip
+                "reaching_goal", "lqt_dt", "lqt_weights", "user", "hand", "repetition", "seed", "duration", "expertise",
+                "hand_side", "failure", "simulated_s", "wall_s", "mean_iterations"}  # fmt: skip
 
 
 def _pooled_rates(rows: list[dict[str, Any]], runs_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -513,10 +513,15 @@ def _settings_lines(settings: dict[str, Any]) -> list[str]:
     noise_txt = ("off (exact x, ẋ, F)" if not (noise["force"] or noise["joint_resolution"]) else
                  f"F/T {noise['force']:g} N, joint quantisation {noise['joint_resolution']:.3g} rad, velocity estimate "
                  f"low-passed at {noise['velocity_cutoff']:g} Hz")  # fmt: skip
-    return ["Settings (`--reference`, `--lqt-x-prediction`, `--sensor-noise`, `--curves`, `--reaching-goal`):", "",
+    dt, weights = settings.get("lqt_dt", 0.01), settings.get("lqt_weights", "paper")
+    weights_txt = "Sec. IV's" if weights == "paper" else f"Sec. IV's c1, c2, c3 times {weights[1:]}"
+    head = ["Settings (`--reference`, `--lqt-x-prediction`, `--lqt-dt`, `--lqt-weights`, `--sensor-noise`, `--curves`, "
+            "`--reaching-goal`):", "",
             f"- admittance: {form};",
             "- LQT x over the window: " + ", ".join(f"{t.replace('_', ' ')} {v}" for t, v in
-                                                    settings["lqt_x_prediction"].items()) + ";",  # fmt: skip
+                                                    settings["lqt_x_prediction"].items()) + ";",
+            f"- LQT Δt {dt:g} s (window T_W = {round(0.5 / dt)}, 0.5 s), weights {weights_txt};"]  # fmt: skip
+    return [*head,
             f"- measurement noise: {noise_txt};",
             "- curves: " + ", ".join(f"{t.replace('_', ' ')} `{n}`" for t, n in settings["curves"].items())
             + " (demonstrated: recorded by kinesthetic teaching, `vf-demo`)"

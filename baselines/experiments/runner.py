@@ -35,7 +35,7 @@ import numpy as np
 
 import vf_envs  # noqa: F401  (registers the env ids)
 from baselines._common import die_with_parent
-from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, RunSpec
+from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, SETTINGS, RunSpec
 from baselines.profiles import sample_population
 from baselines.scripted import make_scripted_operator
 from vf_envs import VFError
@@ -89,7 +89,28 @@ def report_settings(settings: dict[str, str], tasks: Sequence[str] = PAPER_TASKS
         "sensor_noise": (SensorNoise() if noise == "on" else SensorNoise.off()).as_dict(),
         "curves": {task: task_curve(task, settings.get("curves", "demonstrated")) for task in tasks},
         "reaching_goal": settings.get("reaching_goal", "equidistant"),
+        "lqt_dt": float(settings.get("lqt_dt", SETTINGS["lqt_dt"][0])),
+        "lqt_weights": settings.get("lqt_weights", "paper"),
     }
+
+
+def lqt_kwargs(spec: RunSpec, task: Any) -> dict[str, Any]:
+    """The LQT's options for a run: the task's, changed by the run's ``lqt_*`` settings (:class:`RunSpec`)."""
+    from vf_envs.phase.lqt import PRESETS, LQTConfig
+
+    options: dict[str, Any] = {}
+    if spec.lqt_x_prediction != "task":
+        options["x_prediction"] = spec.lqt_x_prediction
+    if spec.lqt_dt != SETTINGS["lqt_dt"][0]:
+        base = LQTConfig(**task.lqt_options)
+        dt = float(spec.lqt_dt)
+        options.update(dt=dt, horizon=int(round(base.horizon * base.dt / dt)))
+    if spec.lqt_weights != "paper":
+        factor = float(spec.lqt_weights[1:])
+        preset = PRESETS[task.lqt_options.get("preset", "target_following")]
+        for name in ("position_weight", "velocity_weight", "acceleration_weight"):
+            options[name] = float(preset[name]) * factor
+    return {**task.lqt_options, **options} if options else {}
 
 
 def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -105,10 +126,8 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     user = users[spec.user]
     profile = user.profile(spec.hand)
     t0 = time.perf_counter()
-    updater_kwargs = {}
-    if spec.updater == "lqt" and spec.lqt_x_prediction != "task":
-        updater_kwargs["x_prediction"] = spec.lqt_x_prediction
     task = make_task(spec.task)
+    updater_kwargs = lqt_kwargs(spec, task) if spec.updater == "lqt" else {}
     if "goal" in {f.name for f in dataclasses.fields(task)}:  # center reaching's choice of goal
         task = dataclasses.replace(task, goal=spec.reaching_goal)
     env = gym.make(env_id(spec.task), task=task, updater=spec.updater, updater_kwargs=updater_kwargs or None,
@@ -134,8 +153,8 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     row = {
         "run_id": spec.run_id,
         **{k: getattr(spec, k) for k in ("task", "updater", "operator", "reference", "curves", "lqt_x_prediction",
-                                         "sensor_noise", "reaching_goal", "user", "hand", "repetition", "seed",
-                                         "duration")},  # fmt: skip
+                                         "sensor_noise", "reaching_goal", "lqt_dt", "lqt_weights", "user", "hand",
+                                         "repetition", "seed", "duration")},  # fmt: skip
         "expertise": user.expertise,
         "hand_side": profile.hand,
         "failure": failure,
@@ -239,10 +258,73 @@ def _import_all(modules: Sequence[str]) -> None:
         importlib.import_module(module)
 
 
-def _work(spec: RunSpec, population_seed: int, n_users: int, runs_dir: str) -> dict[str, Any]:
-    log, row = execute_run(spec, population_seed, n_users)
+def _population_seed(spec: RunSpec, population_seed: int | None) -> int:
+    return spec.seed // 100_000 if population_seed is None else population_seed
+
+
+def _work(spec: RunSpec, population_seed: int | None, n_users: int, runs_dir: str) -> dict[str, Any]:
+    log, row = execute_run(spec, _population_seed(spec, population_seed), n_users)
     _save_run(Path(runs_dir), log, row)
     return row
+
+
+#: Where a sweep's runs execute (:func:`run_sweep`).
+BACKENDS = ("local", "ray")
+
+
+def _run_ray(pending: Sequence[RunSpec], population_seed: int | None, n_users: int, workers: int | None,
+             address: str | None):  # fmt: skip
+    """(spec, (log, row) or the exception it raised) for each run, as Ray tasks finish.
+
+    Each task runs :func:`execute_run` and returns the log and row to this
+    process, which writes them: a cluster needs no shared file system. Without
+    ``address`` a local Ray instance with ``workers`` CPUs is started (and shut
+    down at the end); with one, this process joins that cluster (``"auto"``:
+    the one this machine belongs to, e.g. started by ``ray up``).
+    """
+    try:
+        import ray
+    except ImportError as exc:
+        raise VFError("backend 'ray' needs Ray: pip install 'vf_envs[cluster]'") from exc
+    started = not ray.is_initialized()
+    reaper = None
+    if started:
+        options = {"address": address} if address else {"num_cpus": workers or os.cpu_count() or 1}
+        if not address:  # a local instance: its helpers must not outlive a killed driver (baselines._reaper)
+            from baselines import _reaper
+
+            reaper = _reaper.start()
+        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+        modules = sorted({type(make_task(s.task)).__module__ for s in pending} - {"__main__"})
+        refs = {remote.remote(spec, _population_seed(spec, population_seed), n_users, modules): spec for spec in pending}
+        while refs:
+            done, _ = ray.wait(list(refs), num_returns=1)
+            for ref in done:
+                spec = refs.pop(ref)
+                try:
+                    yield spec, ray.get(ref)
+                except ray.exceptions.RayTaskError as exc:
+                    yield spec, exc.as_instanceof_cause()
+    finally:
+        if started:
+            ray.shutdown()
+        if reaper is not None:
+            reaper.terminate()
+            reaper.wait()
+
+
+def _ray_task(spec: RunSpec, population_seed: int, n_users: int, modules: Sequence[str]):
+    for module in modules:  # the modules that registered the sweep's tasks of one's own
+        importlib.import_module(module)
+    try:  # one thread per task (a PPO operator's torch would otherwise use every core of the node)
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+    return execute_run(spec, population_seed, n_users)
 
 
 def load_results(out: str | os.PathLike[str], heal: bool = False) -> list[dict[str, Any]]:
@@ -283,24 +365,37 @@ def _write_table(out: Path, rows: list[dict[str, Any]]) -> None:
 def run_sweep(
     specs: Sequence[RunSpec],
     out: str | os.PathLike[str],
-    population_seed: int,
+    population_seed: int | None,
     *,
     n_users: int = 10,
     workers: int | None = None,
     progress: bool = True,
     on_done: Callable[[dict[str, Any]], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run every spec not yet done under ``out``; return all rows of ``specs``.
 
     Args:
         specs: the runs.
         out: output directory (``runs/`` and ``results.csv`` inside).
-        population_seed: seed of the simulated users.
+        population_seed: seed of the simulated users; None: each run's own,
+            ``spec.seed // 100_000`` (the sweep seed in :meth:`Protocol.runs`'
+            scheme), for a sweep over several seeds.
         n_users: population size.
         workers: worker processes (default: all cores); 1 runs in this process.
+            With Ray and no ``address``: the CPUs of the local Ray instance.
         progress: show a progress bar with ETA (tqdm).
         on_done: called with each new row (in this process).
+        backend: "local" (worker processes on this machine) or "ray" (Ray
+            tasks; :func:`_run_ray`). Both run :func:`execute_run` with the
+            same arguments and this process writes the same files, so the
+            rows are bit-identical and a sweep resumes on either.
+        address: the Ray cluster's address ("auto": the one this machine
+            belongs to); None starts a local instance.
     """
+    if backend not in BACKENDS:
+        raise VFError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     out = Path(out)
     runs_dir = out / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
@@ -330,7 +425,15 @@ def run_sweep(
 
     errors: list[str] = []
     try:
-        if workers == 1 or len(pending) <= 1:
+        if backend == "ray" and pending:
+            for spec, result in _run_ray(pending, population_seed, n_users, workers, address):
+                if isinstance(result, BaseException):
+                    errors.append(f"{spec.run_id}: {type(result).__name__}: {result}")
+                    continue
+                log, row = result
+                _save_run(runs_dir, log, row)
+                finished(row)
+        elif workers == 1 or len(pending) <= 1:
             for spec in pending:
                 try:
                     row = _work(spec, population_seed, n_users, str(runs_dir))

@@ -108,6 +108,8 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
         "sensor_noise": {"force": 0.05, "joint_resolution": 2 * np.pi / 2**19, "velocity_cutoff": 100.0},
         "curves": {"target_following": "demonstrated_monitor_path", "center_reaching": "demonstrated_arc"},
         "reaching_goal": "equidistant",
+        "lqt_dt": 0.01,
+        "lqt_weights": "paper",
     }
     assert set(summary["target_following"]) == {"gn", "lqt", "vm", "gc"}
     dsj = {f"dsj_{n}{v}{f}" for n in "sx" for v in ("", "_jerk") for f in ("", "_integral")}

@@ -25,14 +25,14 @@ def _group(pgid):
     return out
 
 
-def _kill_9_leaves_no_worker(cmd):
-    """Start ``cmd`` in its own session, wait for its two workers, kill -9 it: its group is empty within 5 s."""
+def _kill_9_leaves_no_worker(cmd, processes=3):
+    """Start ``cmd`` in its own session, wait for ``processes`` in its group, kill -9 it: the group is empty in 5 s."""
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.time() + 120
-        while len(_group(proc.pid)) < 3 and time.time() < deadline:  # the parent and its two workers
+        while len(_group(proc.pid)) < processes and time.time() < deadline:  # e.g. the parent and two workers
             time.sleep(0.2)
-        assert len(_group(proc.pid)) >= 3, "the workers never started"
+        assert len(_group(proc.pid)) >= processes, "the workers never started"
         time.sleep(1.0)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
@@ -55,3 +55,13 @@ def test_kill_9_of_vf_train_leaves_no_subprocess_env_alive_after_5_s(tmp_path):
     _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.ppo", "--task", "target_following", "--updater", "gc",
                               "--timesteps", "1000000", "--n-envs", "2", "--out", str(tmp_path / "out"),
                               "--no-progress"])  # fmt: skip
+
+
+@pytest.mark.slow
+def test_kill_9_of_vf_atlas_on_a_local_ray_instance_leaves_nothing_alive_after_5_s(tmp_path):
+    """Ray's own node agents would linger up to 60 s (a report to the dead GCS); baselines._reaper kills them."""
+    pytest.importorskip("ray")
+    _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.experiments.atlas", "--axis", "reference=relative,static",
+                              "--seeds", "0", "--users", "2", "--duration", "20", "--backend", "ray", "--workers", "2",
+                              "--out", str(tmp_path / "out"), "--no-progress", "--no-figures"],
+                             processes=8)  # the driver, Ray's GCS, raylet, agents and two workers (and the watchdog)  # fmt: skip

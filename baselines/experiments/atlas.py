@@ -1,0 +1,391 @@
+"""The robustness atlas: every finding of the paper against the modelling choices, with confidence intervals.
+
+A sweep over declared **axes** (:data:`AXES`: the admittance form, the LQT's
+x prediction, Δt and weights, the curves, the measurement noise, center
+reaching's goal, the operator). Their product gives the **cells**; each cell
+runs a protocol (``quick``, ``paper``, or either reduced with ``users`` /
+``duration``) on each seed, through the sweep runner
+(:func:`~baselines.experiments.runner.run_sweep`, local processes or Ray),
+and every finding of :mod:`baselines.experiments.findings` is judged on the
+cell's runs: holds, fails or undecided, the effect (a ratio) and its 95 %
+bootstrap interval over runs and seeds.
+
+Run ids carry every setting that differs from the default, so the runs of a
+cell are its own; a run that is the same simulation in two cells (a GN run,
+where the cells differ only in an LQT setting) has one id and runs once. A
+killed atlas resumes from its finished runs, on either backend.
+
+Outputs in ``out``: ``atlas.json`` (schema below), ``atlas.md`` (findings ×
+cells), ``atlas.png`` (heat map: colour = log10 effect, mark = verdict) and
+the runner's ``runs/`` and ``results.csv``.
+
+``atlas.json``::
+
+    {"axes": {axis: [values]}, "seeds": [int], "protocol": {...}, "backend": str,
+     "findings": [{"name", "claim"}],
+     "cells": [{"id": str, "settings": {axis: value}, "n_runs": int, "n_failed": int,
+                "findings": {name: {"holds": true | false | null, "effect": float | null,
+                                    "ci_low": float | null, "ci_high": float | null, "n_runs": int,
+                                    "weakest_link": str, "links": [...]}}}],
+     "wall_s": float, "versions": {...}}
+
+``holds`` null is *undecided* (the interval straddles the boundary, or a side
+has fewer than two runs); ``effect`` null is not measurable (no runs, or a
+zero denominator).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.experiments.findings import FINDINGS, evaluate
+from baselines.experiments.protocol import SETTINGS, Protocol
+from baselines.profiles import sample_population
+from vf_envs import VFError
+from vf_envs._io import atomic_write
+
+__all__ = ["AXES", "DEFAULT_AXES", "Cell", "load_grid", "parse_axis", "plan", "summarize_atlas", "write_atlas"]
+
+#: Axis name -> (the RunSpec field it sets, its allowed values; the default first).
+AXES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "reference": ("reference", SETTINGS["reference"]),
+    "lqt_x_prediction": ("lqt_x_prediction", SETTINGS["lqt_x_prediction"]),
+    "lqt_dt": ("lqt_dt", SETTINGS["lqt_dt"]),
+    "lqt_weights": ("lqt_weights", SETTINGS["lqt_weights"]),
+    "curve": ("curves", SETTINGS["curves"]),
+    "sensor_noise": ("sensor_noise", SETTINGS["sensor_noise"]),
+    "reaching_goal": ("reaching_goal", SETTINGS["reaching_goal"]),
+    "operator": ("operator", ("scripted", "ppo")),
+}
+#: The grid of the README's atlas: the three choices the findings were seen to depend on (docs/design.md §7.7).
+DEFAULT_AXES: dict[str, tuple[str, ...]] = {
+    "reference": ("relative", "static"),
+    "lqt_x_prediction": ("constant_velocity", "hold"),
+    "curve": ("demonstrated", "exact"),
+}
+#: Most cells one atlas may have.
+MAX_CELLS = 256
+
+
+def parse_axis(text: str) -> tuple[str, tuple[str, ...]]:
+    """``"name=v1,v2"`` -> (name, (v1, v2)); unknown names and values are a VFError listing what is allowed."""
+    if not isinstance(text, str) or "=" not in text:
+        raise VFError(f"an axis is name=value1,value2,... ; got {text!r} (axes: {', '.join(AXES)})")
+    name, _, values = text.partition("=")
+    return _check_axis(name.strip(), [v.strip() for v in values.split(",") if v.strip()])
+
+
+def _check_axis(name: Any, values: Any) -> tuple[str, tuple[str, ...]]:
+    if name not in AXES:
+        raise VFError(f"unknown axis {name!r}; axes: {', '.join(AXES)}")
+    allowed = AXES[name][1]
+    if not isinstance(values, (list, tuple)) or not values:
+        raise VFError(f"axis {name} needs at least one value from {', '.join(allowed)}")
+    bad = [v for v in values if not isinstance(v, str) or v not in allowed]
+    if bad:
+        raise VFError(f"axis {name}: unknown value(s) {', '.join(map(repr, bad))}; allowed: {', '.join(allowed)}")
+    if len(set(values)) != len(values):
+        raise VFError(f"axis {name} repeats a value: {', '.join(values)}")
+    return name, tuple(values)
+
+
+def load_grid(path: str | Path) -> dict[str, tuple[str, ...]]:
+    """Axes from a JSON (or, with PyYAML installed, YAML) file: ``{"axes": {name: [values]}}`` or ``{name: [values]}``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VFError(f"cannot read the grid file {str(path)!r}: {exc}") from exc
+    if path.suffix.lower() in (".yaml", ".yml"):
+        try:
+            import yaml
+        except ImportError as exc:
+            raise VFError(f"{path}: reading YAML needs PyYAML (pip install pyyaml), or write the grid as JSON") from exc
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise VFError(f"{path}: not valid YAML ({exc})") from exc
+    else:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise VFError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from exc
+    if isinstance(data, dict) and set(data) == {"axes"}:
+        data = data["axes"]
+    if not isinstance(data, dict) or not data:
+        raise VFError(f"{path}: the grid must map axis names to lists of values, e.g. {{\"reference\": [\"relative\"]}}")
+    return dict(_check_axis(name, values) for name, values in data.items())
+
+
+class Cell:
+    """One combination of axis values: its id (``axis=value,...``) and the RunSpec settings it sets."""
+
+    def __init__(self, settings: dict[str, str]) -> None:
+        self.settings = dict(settings)
+        self.id = ",".join(f"{k}={v}" for k, v in self.settings.items()) or "defaults"
+
+    def spec_settings(self) -> tuple[str, dict[str, str]]:
+        """(operator, the other RunSpec settings)."""
+        fields = {AXES[k][0]: v for k, v in self.settings.items()}
+        return fields.pop("operator", "scripted"), fields
+
+
+def cells_of(axes: dict[str, Sequence[str]]) -> list[Cell]:
+    """Every combination of the axes' values, the first axis varying slowest."""
+    names = list(axes)
+    combos = list(itertools.product(*(axes[n] for n in names)))
+    if len(combos) > MAX_CELLS:
+        raise VFError(f"the grid has {len(combos)} cells, more than {MAX_CELLS}; use fewer axes or values")
+    return [Cell(dict(zip(names, combo))) for combo in combos]
+
+
+def plan(axes: dict[str, Sequence[str]], protocol: Protocol, seeds: Sequence[int],
+         updaters: Sequence[str] | None = None) -> tuple[list[Cell], dict, list]:  # fmt: skip
+    """(cells, {cell id: its RunSpecs over every seed}, every distinct RunSpec of the atlas).
+
+    ``updaters``: only these (default: each task's own). The protocol's ``tasks`` choose the tasks.
+    """
+    if not seeds:
+        raise VFError("seeds must name at least one seed")
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise VFError(f"seeds must be integers >= 0, got {seed!r}")
+    if len(set(seeds)) != len(seeds):
+        raise VFError(f"seeds repeat: {list(seeds)}")
+    cells = cells_of(axes)
+    populations = {seed: sample_population(seed, n=protocol.n_users) for seed in seeds}
+    by_cell, unique = {}, {}
+    for cell in cells:
+        operator, settings = cell.spec_settings()
+        specs = [s for seed in seeds
+                 for s in protocol.runs(populations[seed], seed, updaters, operator=operator, **settings)]  # fmt: skip
+        if not specs:
+            raise VFError("the selection leaves no runs")
+        by_cell[cell.id] = specs
+        for spec in specs:
+            unique.setdefault(spec.run_id, spec)
+    return cells, by_cell, sorted(unique.values())
+
+
+def summarize_atlas(cells: Sequence[Cell], by_cell: dict, rows: Sequence[dict], runs_dir: Path, *,
+                    axes: dict, seeds: Sequence[int], protocol: Protocol, backend: str, seed: int = 0,
+                    progress: bool = False) -> dict[str, Any]:  # fmt: skip
+    """The atlas.json content (module docstring) from the rows of the runs."""
+    from tqdm.auto import tqdm
+
+    by_id = {r["run_id"]: r for r in rows}
+    out_cells = []
+    for cell in tqdm(cells, desc="findings", unit="cell", disable=not progress, leave=False):
+        cell_rows = [by_id[s.run_id] for s in by_cell[cell.id] if s.run_id in by_id]
+        verdicts = {f.name: evaluate(f, cell_rows, runs_dir, seed=seed) for f in FINDINGS}
+        out_cells.append({"id": cell.id, "settings": cell.settings, "n_runs": len(cell_rows),
+                          "n_failed": sum(1 for r in cell_rows if r.get("failure")),
+                          "findings": {k: {kk: vv for kk, vv in v.items() if kk not in ("name", "claim")}
+                                       for k, v in verdicts.items()}})  # fmt: skip
+    return {"axes": {k: list(v) for k, v in axes.items()}, "seeds": list(seeds), "protocol": protocol.__dict__,
+            "backend": backend, "findings": [{"name": f.name, "claim": f.claim} for f in FINDINGS],
+            "cells": out_cells}  # fmt: skip
+
+
+def _verdict(holds: bool | None) -> str:
+    return {True: "holds", False: "fails", None: "undecided"}[holds]
+
+
+def _markdown(atlas: dict[str, Any]) -> str:
+    lines = ["# Robustness atlas: the paper's findings against the modelling choices", "",
+             f"Protocol {atlas['protocol']['name']}, seeds {', '.join(map(str, atlas['seeds']))}, backend "
+             f"{atlas['backend']}; {len(atlas['cells'])} cells. Each entry: the verdict, the effect (a ratio of the two "
+             "sides; for a finding of several comparisons, the weakest one) and its 95 % bootstrap interval over "
+             "runs and seeds. *Undecided*: the interval straddles the boundary.", ""]  # fmt: skip
+    for f in atlas["findings"]:
+        lines.append(f"- **{f['name']}**: {f['claim']}")
+    lines += ["", "| cell | runs (failed) | " + " | ".join(f["name"] for f in atlas["findings"]) + " |",
+              "|---|---|" + "---|" * len(atlas["findings"])]  # fmt: skip
+    for cell in atlas["cells"]:
+        entries = []
+        for f in atlas["findings"]:
+            r = cell["findings"][f["name"]]
+            if r["effect"] is None:
+                entries.append("n/a")
+                continue
+            ci = "" if r["ci_low"] is None else f" [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+            entries.append(f"{_verdict(r['holds'])} {r['effect']:.3g}{ci} ({r['weakest_link']})")
+        lines.append(f"| {cell['id']} | {cell['n_runs']} ({cell['n_failed']}) | " + " | ".join(entries) + " |")
+    lines += ["", "Totals: " + ", ".join(
+        f"{f['name']} holds in {sum(c['findings'][f['name']]['holds'] is True for c in atlas['cells'])}, fails in "
+        f"{sum(c['findings'][f['name']]['holds'] is False for c in atlas['cells'])}" for f in atlas["findings"]) + "."]
+    if "wall_s" in atlas:
+        lines += ["", f"Wall time {atlas['wall_s']:.0f} s."]
+    return "\n".join(lines) + "\n"
+
+
+def _figure(atlas: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    names = [f["name"] for f in atlas["findings"]]
+    cells = atlas["cells"]
+    effect = np.full((len(names), len(cells)), np.nan)
+    for j, cell in enumerate(cells):
+        for i, name in enumerate(names):
+            value = cell["findings"][name]["effect"]
+            if value is not None and value > 0:
+                effect[i, j] = math.log10(value)
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(cells) + 3.0), 0.6 * len(names) + 2.5), layout="constrained")
+    bound = max(0.5, float(np.nanmax(np.abs(effect)))) if np.isfinite(effect).any() else 1.0
+    image = ax.imshow(effect, cmap="coolwarm", vmin=-bound, vmax=bound, aspect="auto")
+    marks = {True: "✓", False: "✗", None: "?"}
+    for j, cell in enumerate(cells):
+        for i, name in enumerate(names):
+            r = cell["findings"][name]
+            ax.text(j, i, "–" if r["effect"] is None else marks[r["holds"]], ha="center", va="center", fontsize=11)
+    ax.set_yticks(range(len(names)), names)
+    ax.set_xticks(range(len(cells)), [c["id"].replace(",", "\n") for c in cells], fontsize=7)
+    ax.set_title("Findings × modelling choices (✓ holds, ✗ fails, ? undecided; colour: log10 effect)")
+    fig.colorbar(image, ax=ax, label="log10 effect (ratio of the two sides)")
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=120)
+    plt.close(fig)
+
+
+def write_atlas(atlas: dict[str, Any], out: Path, figures: bool = True) -> None:
+    """atlas.json, atlas.md and (``figures``) atlas.png in ``out``, each written atomically."""
+    with atomic_write(out / "atlas.json") as fh:
+        json.dump(atlas, fh, indent=1, allow_nan=False)
+    with atomic_write(out / "atlas.md") as fh:
+        fh.write(_markdown(atlas))
+    if figures:
+        _figure(atlas, out / "atlas.png")
+
+
+# ---------------------------------------------------------------------- CLI
+def _parser():
+    import argparse
+
+    from baselines._common import OneLineParser
+    from baselines.experiments.protocol import PROTOCOLS
+    from baselines.experiments.runner import BACKENDS
+
+    axes_help = "; ".join(f"{name}: {', '.join(values)}" for name, (_, values) in AXES.items())
+    p = OneLineParser(
+        prog="vf-atlas",
+        description="How robust is each of the paper's findings to the modelling choices? Runs a protocol in every "
+        "cell of a grid of settings, on several seeds, and judges each finding per cell (holds / fails / undecided, "
+        "the effect and its 95 % bootstrap interval). Writes atlas.json, atlas.md and atlas.png.",
+        epilog=f"Axes and their values (the default first): {axes_help}. Without --axis or --grid: "
+        + " x ".join(f"{k}={','.join(v)}" for k, v in DEFAULT_AXES.items()) + ".",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--axis", action="append", default=[], metavar="NAME=V1,V2",
+                   help="an axis of the grid; repeatable (see the list below)")  # fmt: skip
+    p.add_argument("--grid", type=Path, default=None, help="a JSON (or YAML) file {axis: [values]} instead of --axis")
+    p.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default 0,1,2)")
+    p.add_argument("--protocol", default="quick", choices=sorted(PROTOCOLS), help="protocol of each cell (quick)")
+    p.add_argument("--users", type=int, default=None, help="only the first N users per task (a smaller sweep)")
+    p.add_argument("--updaters", default=None, help="comma-separated updaters (default: each task's own)")
+    p.add_argument("--tasks", default=None, help="comma-separated tasks (default: the paper's two)")
+    p.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
+    p.add_argument("--out", type=Path, default=Path("reports/atlas"), help="output directory (default reports/atlas)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes or local Ray CPUs (default: all cores)")
+    p.add_argument("--backend", default="local", choices=BACKENDS,
+                   help="local: processes on this machine (default); ray: Ray tasks (needs vf_envs[cluster])")  # fmt: skip
+    p.add_argument("--address", default=None,
+                   help="with --backend ray: the cluster's address ('auto': the cluster this machine belongs to); "
+                   "default: a local Ray instance with --workers CPUs")  # fmt: skip
+    p.add_argument("--no-figures", action="store_true", help="skip atlas.png")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError as exc:
+        raise VFError(f"--seeds must be comma-separated integers >= 0, got {text!r}") from exc
+    return seeds
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``vf-atlas`` console script."""
+    import sys
+    import time
+
+    from baselines.experiments.protocol import PROTOCOLS
+    from baselines.experiments.report import _versions
+    from baselines.experiments.runner import load_results, run_sweep
+
+    args = _parser().parse_args(argv)
+    try:
+        if args.axis and args.grid:
+            raise VFError("give the grid as --axis options or as --grid FILE, not both")
+        if args.grid:
+            axes = load_grid(args.grid)
+        elif args.axis:
+            axes = {}
+            for text in args.axis:
+                name, values = parse_axis(text)
+                if name in axes:
+                    raise VFError(f"axis {name} is given twice")
+                axes[name] = values
+        else:
+            axes = dict(DEFAULT_AXES)
+        if args.workers is not None and args.workers < 1:
+            raise VFError(f"--workers must be >= 1, got {args.workers}")
+        if args.address and args.backend != "ray":
+            raise VFError("--address is for --backend ray")
+        tasks = None if args.tasks is None else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
+        protocol = PROTOCOLS[args.protocol].override(args.users, args.duration, tasks=tasks)
+        updaters = None
+        if args.updaters is not None:
+            from vf_envs.phase import available_updaters
+
+            updaters = tuple(u.strip() for u in args.updaters.split(",") if u.strip())
+            unknown = sorted(set(updaters) - set(available_updaters()))
+            if unknown or not updaters:
+                raise VFError(f"--updaters: unknown {', '.join(unknown) or '(empty)'}; choose from "
+                              f"{', '.join(available_updaters())}")  # fmt: skip
+        seeds = _seeds(args.seeds)
+        cells, by_cell, specs = plan(axes, protocol, seeds, updaters)
+        args.out.mkdir(parents=True, exist_ok=True)
+        print(f"vf-atlas: {len(cells)} cells x {len(seeds)} seeds: {len(specs)} runs", file=sys.stderr)
+        start = time.perf_counter()
+        rows = run_sweep(specs, args.out, None, n_users=protocol.n_users, workers=args.workers,
+                         progress=not args.no_progress, backend=args.backend, address=args.address)  # fmt: skip
+        wall = time.perf_counter() - start
+        atlas = summarize_atlas(cells, by_cell, rows, args.out / "runs", axes=axes, seeds=seeds, protocol=protocol,
+                                backend=args.backend, progress=not args.no_progress)  # fmt: skip
+        atlas["wall_s"] = round(wall, 1)
+        atlas["runs"] = len(specs)
+        atlas["versions"] = _versions()
+        write_atlas(atlas, args.out, figures=not args.no_figures)
+    except VFError as exc:
+        print(f"vf-atlas: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"vf-atlas: error: cannot write to {str(args.out)!r} ({exc.strerror or exc})", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:  # some runs raised; the finished ones are kept
+        done = len(load_results(args.out))
+        print(f"vf-atlas: {exc}\n({done} runs are finished; re-run the same command to retry)", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("vf-atlas: interrupted; finished runs are kept, re-run the same command to resume", file=sys.stderr)
+        return 130
+    print(f"wrote {args.out}/atlas.md, atlas.json" + ("" if args.no_figures else " and atlas.png")
+          + f" ({len(cells)} cells, {len(specs)} runs)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())

@@ -1,0 +1,256 @@
+"""The paper's findings as named, testable objects: a verdict, an effect size and a bootstrap confidence interval.
+
+A finding is one or more *links*, each a ratio of a statistic between two
+updaters on one task (``effect = stat(a) / stat(b)``) with a rule: ``"less"``
+(the effect is below 1), ``"greater"`` (above 1) or ``"within"`` (inside a
+band, e.g. 0.5-2). Each link gets a 95 % confidence interval from
+``scipy.stats.bootstrap`` over *runs* (users, hands and seeds resampled as
+units, so that a pooled statistic such as a quantile of every sample near the
+EDS is bootstrapped the way the runs vary, not the way samples within one run
+do). A link **holds** when its whole interval is on the rule's side, **fails**
+when its whole interval is on the other side, and is **undecided** otherwise
+(including when either side has fewer than two runs). A finding holds when
+every link holds, fails when any link fails, and is undecided otherwise; its
+reported effect and interval are those of its weakest link.
+
+The findings (Braglia et al., RA-L 2024, Sec. IV and Table I; docs/design.md §7.7):
+
+====================  ==========================================================
+``dsj_s``             DSJ(s) (eq. 21 as printed): LQT < VM < GN
+``dsj_x``             DSJ(ẍ) (eq. 21 as printed): LQT < GN and LQT < GC
+``eds_angle_spread``  near the EDS, d∠F/dt: GN's upper quartile and 95th
+                      percentile above LQT's
+``eds_abs_similar``   near the EDS, d|F|/dt: median ratio GN/LQT within 0.5-2
+``error_vs_gc``       every updater's ‖e‖ within 0.5-2x of GC's
+``lqt_reaches_more``  LQT reaches the centre (within 1 cm) more often than GN
+====================  ==========================================================
+
+To add one: append a :class:`Finding` to :data:`FINDINGS` (a statistic is a
+:class:`RowMean`, :class:`PooledQuantile` or :class:`RatioOfSums`, or any
+object with their two methods).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from scipy import stats
+
+from vf_envs import VFError
+from vf_envs.envs.task_metrics import NEAR_EDS
+from vf_envs.metrics import force_rates
+
+__all__ = ["CONFIDENCE", "FINDINGS", "Finding", "Link", "PooledQuantile", "RatioOfSums", "RowMean", "evaluate",
+           "find"]  # fmt: skip
+
+#: Level of the bootstrap intervals.
+CONFIDENCE = 0.95
+#: Bootstrap resamples per link.
+N_RESAMPLES = 2000
+
+
+class Statistic(Protocol):
+    """What a link compares: per-run data (None: the run has none), and the statistic of a set of runs."""
+
+    def per_run(self, row: dict[str, Any], runs_dir: Path) -> Any: ...
+
+    def of(self, data: Sequence[Any]) -> float: ...
+
+
+@dataclass(frozen=True)
+class RowMean:
+    """The mean over runs of a row's metric (``key``), NaN runs left out."""
+
+    key: str
+
+    def per_run(self, row: dict[str, Any], runs_dir: Path) -> float | None:
+        value = row.get(self.key)
+        return float(value) if value is not None and math.isfinite(float(value)) else None
+
+    def of(self, data: Sequence[float]) -> float:
+        values = np.asarray(data, dtype=np.float64)
+        values = values[np.isfinite(values)]
+        return float(values.mean()) if values.size else math.nan
+
+
+@dataclass(frozen=True)
+class PooledQuantile:
+    """A quantile of every sample of the runs' force rates with the EE near the goal (center reaching).
+
+    ``rate``: "angle" (d∠F/dt [rad/s]) or "abs" (|d|F|/dt| [N/s]); samples with
+    the EE within :data:`~vf_envs.envs.task_metrics.NEAR_EDS` of the goal.
+    """
+
+    rate: str
+    q: float
+
+    def per_run(self, row: dict[str, Any], runs_dir: Path) -> np.ndarray:
+        from baselines.experiments.runner import load_log
+
+        log = load_log(runs_dir / f"{row['run_id']}.npz")
+        dt = float(np.median(np.diff(log["time"])))
+        rates = force_rates(log["force"].astype(np.float64), dt)
+        near = np.linalg.norm(log["x"] - log["target"][0], axis=1) < NEAR_EDS
+        values = rates.direction if self.rate == "angle" else np.abs(rates.modulus)
+        values = values[near[: values.shape[0]]]
+        values = values[np.isfinite(values)]
+        return values if values.size else None
+
+    def of(self, data: Sequence[np.ndarray]) -> float:
+        pooled = np.concatenate(list(data)) if len(data) else np.empty(0)
+        return float(np.quantile(pooled, self.q)) if pooled.size else math.nan
+
+
+@dataclass(frozen=True)
+class RatioOfSums:
+    """Σ numerator / Σ denominator over runs (e.g. reaches within 1 cm over all reaches)."""
+
+    numerator: str
+    denominator: str
+
+    def per_run(self, row: dict[str, Any], runs_dir: Path) -> tuple[float, float] | None:
+        den = float(row[self.denominator])
+        return (float(row[self.numerator]), den) if den > 0 else None
+
+    def of(self, data: Sequence[tuple[float, float]]) -> float:
+        num = sum(n for n, _ in data)
+        den = sum(d for _, d in data)
+        return num / den if den > 0 else math.nan
+
+
+@dataclass(frozen=True)
+class Link:
+    """effect = statistic(runs of updater ``a``) / statistic(runs of ``b``) on ``task``, judged by ``rule``."""
+
+    task: str
+    statistic: Any
+    a: str
+    b: str
+    rule: str  # "less", "greater" or "within"
+    band: tuple[float, float] = (0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        if self.rule not in ("less", "greater", "within"):
+            raise VFError(f"rule must be 'less', 'greater' or 'within', got {self.rule!r}")
+
+    @property
+    def label(self) -> str:
+        return f"{self.a.upper()}/{self.b.upper()}"
+
+    def verdict(self, low: float, high: float) -> bool | None:
+        """True (holds), False (fails) or None (undecided) for an interval [low, high] of the effect."""
+        if math.isnan(low) or math.isnan(high):
+            return None
+        if self.rule == "less":
+            return True if high < 1.0 else False if low > 1.0 else None
+        if self.rule == "greater":
+            return True if low > 1.0 else False if high < 1.0 else None
+        lo, hi = self.band
+        return True if lo <= low and high <= hi else False if high < lo or low > hi else None
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A claim of the paper, as links that must all hold."""
+
+    name: str
+    claim: str
+    links: tuple[Link, ...]
+
+
+def _gn_lqt(rate: str, q: float, rule: str) -> Link:
+    return Link("center_reaching", PooledQuantile(rate, q), "gn", "lqt", rule)
+
+
+#: The paper's findings, in the order of the report.
+FINDINGS: tuple[Finding, ...] = (
+    Finding("dsj_s", "DSJ(s), eq. 21 as printed: LQT < VM < GN",
+            (Link("target_following", RowMean("dsj_s"), "lqt", "vm", "less"),
+             Link("target_following", RowMean("dsj_s"), "vm", "gn", "less"))),
+    Finding("dsj_x", "DSJ(ẍ), eq. 21 as printed: LQT < GN and LQT < GC",
+            (Link("target_following", RowMean("dsj_x"), "lqt", "gn", "less"),
+             Link("target_following", RowMean("dsj_x"), "lqt", "gc", "less"))),
+    Finding("eds_angle_spread", "Near the EDS: GN's d∠F/dt upper quartile and 95th percentile above LQT's",
+            (_gn_lqt("angle", 0.75, "greater"), _gn_lqt("angle", 0.95, "greater"))),
+    Finding("eds_abs_similar", "Near the EDS: similar d|F|/dt (median ratio GN/LQT within 0.5-2)",
+            (_gn_lqt("abs", 0.5, "within"),)),
+    Finding("error_vs_gc", "Every updater's ‖e‖ within 0.5-2x of GC's",
+            tuple(Link("target_following", RowMean("error_cm"), u, "gc", "within") for u in ("gn", "lqt", "vm"))),
+    Finding("lqt_reaches_more", "LQT reaches the centre (within 1 cm) more often than GN",
+            (Link("center_reaching", RatioOfSums("reaches_within_1cm", "reaches"), "lqt", "gn", "greater"),)),
+)  # fmt: skip
+
+
+def find(name: str) -> Finding:
+    """The finding called ``name``."""
+    for finding in FINDINGS:
+        if finding.name == name:
+            return finding
+    raise VFError(f"unknown finding {name!r}; known: {', '.join(f.name for f in FINDINGS)}")
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _link_result(link: Link, rows: Sequence[dict[str, Any]], runs_dir: Path, rng: np.random.Generator) -> dict:
+    side = {}
+    for u in (link.a, link.b):  # a run without data (no sample near the goal, no reach) adds nothing to a statistic
+        data = [link.statistic.per_run(r, runs_dir) for r in rows if r["task"] == link.task and r["updater"] == u]
+        side[u] = [d for d in data if d is not None]
+    a, b = side[link.a], side[link.b]
+    out = {"link": link.label, "task": link.task, "n_runs": [len(a), len(b)], "effect": None, "ci_low": None,
+           "ci_high": None, "holds": None}  # fmt: skip
+    if not a or not b:
+        return out
+    sa, sb = link.statistic.of(a), link.statistic.of(b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        effect = sa / sb if sb != 0 else (math.inf if sa > 0 else math.nan)
+    out["effect"] = _finite(effect)
+    if len(a) < 2 or len(b) < 2:
+        return out
+
+    def ratio(ia, ib):
+        num, den = link.statistic.of([a[i] for i in ia]), link.statistic.of([b[i] for i in ib])
+        return num / den if den != 0 else (math.inf if num > 0 else math.nan)
+
+    with np.errstate(divide="ignore", invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", stats.DegenerateDataWarning)  # every resample alike: a point interval
+        res = stats.bootstrap((np.arange(len(a)), np.arange(len(b))), ratio, paired=False, vectorized=False,
+                              n_resamples=N_RESAMPLES, confidence_level=CONFIDENCE, method="percentile", rng=rng)  # fmt: skip
+    low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    out.update(ci_low=_finite(low), ci_high=_finite(high), holds=link.verdict(low, high))
+    return out
+
+
+def evaluate(finding: Finding, rows: Sequence[dict[str, Any]], runs_dir: str | Path, seed: int = 0) -> dict[str, Any]:
+    """``{name, claim, holds, effect, ci_low, ci_high, n_runs, links}`` of ``finding`` on ``rows``.
+
+    ``holds``: True, False or None (undecided, or not measurable: a side without runs). ``effect``, ``ci_*`` and
+    ``n_runs`` are the weakest link's: a failing link if any, else an undecided one, else the one whose interval
+    comes closest to the rule's boundary. The bootstrap draws from ``np.random.default_rng(seed)``.
+    """
+    rng = np.random.default_rng(seed)
+    links = [_link_result(link, rows, Path(runs_dir), rng) for link in finding.links]
+    verdicts = [r["holds"] for r in links]
+    holds = False if False in verdicts else (None if None in verdicts else True)
+
+    def weakness(pair):
+        link, result = pair
+        rank = {False: 0, None: 1, True: 2}[result["holds"]]
+        low, high = result["ci_low"], result["ci_high"]
+        if low is None or high is None:
+            return (rank, 0.0)
+        margin = {"less": 1.0 - high, "greater": low - 1.0}.get(link.rule, min(low - link.band[0], link.band[1] - high))
+        return (rank, margin)
+
+    _, weakest = min(zip(finding.links, links), key=weakness)
+    return {"name": finding.name, "claim": finding.claim, "holds": holds, "effect": weakest["effect"],
+            "ci_low": weakest["ci_low"], "ci_high": weakest["ci_high"], "n_runs": sum(weakest["n_runs"]),
+            "weakest_link": weakest["link"], "links": links}  # fmt: skip
