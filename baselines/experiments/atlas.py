@@ -222,7 +222,10 @@ def _markdown(atlas: dict[str, Any]) -> str:
         f"{f['name']} holds in {sum(c['findings'][f['name']]['holds'] is True for c in atlas['cells'])}, fails in "
         f"{sum(c['findings'][f['name']]['holds'] is False for c in atlas['cells'])}" for f in atlas["findings"]) + "."]
     if "wall_s" in atlas:
-        lines += ["", f"Wall time {atlas['wall_s']:.0f} s."]
+        reused = atlas.get("runs_reused", 0)
+        lines += ["", f"Wall time of the last invocation {atlas['wall_s']:.0f} s for {atlas['runs'] - reused} runs "
+                  f"({reused} finished earlier and reused); simulated time of all runs "
+                  f"{atlas.get('simulated_s', 0) / 3600:.1f} h."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -240,7 +243,7 @@ def _figure(atlas: dict[str, Any], path: Path) -> None:
             value = cell["findings"][name]["effect"]
             if value is not None and value > 0:
                 effect[i, j] = math.log10(value)
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(cells) + 3.0), 0.6 * len(names) + 2.5), layout="constrained")
+    fig, ax = plt.subplots(figsize=(max(7.0, 1.1 * len(cells) + 4.0), 0.6 * len(names) + 3.0), layout="constrained")
     bound = max(0.5, float(np.nanmax(np.abs(effect)))) if np.isfinite(effect).any() else 1.0
     image = ax.imshow(effect, cmap="coolwarm", vmin=-bound, vmax=bound, aspect="auto")
     marks = {True: "✓", False: "✗", None: "?"}
@@ -249,7 +252,9 @@ def _figure(atlas: dict[str, Any], path: Path) -> None:
             r = cell["findings"][name]
             ax.text(j, i, "–" if r["effect"] is None else marks[r["holds"]], ha="center", va="center", fontsize=11)
     ax.set_yticks(range(len(names)), names)
-    ax.set_xticks(range(len(cells)), [c["id"].replace(",", "\n") for c in cells], fontsize=7)
+    ax.set_xticks(range(len(cells)), ["\n".join(c["settings"].values()) or "defaults" for c in cells], fontsize=7,
+                  rotation=30, ha="right", rotation_mode="anchor")  # fmt: skip
+    ax.set_xlabel("cell: " + ", ".join(atlas["axes"]) + " (top to bottom)")
     ax.set_title("Findings × modelling choices (✓ holds, ✗ fails, ? undecided; colour: log10 effect)")
     fig.colorbar(image, ax=ax, label="log10 effect (ratio of the two sides)")
     with atomic_write(path, "wb") as fh:
@@ -356,7 +361,10 @@ def main(argv: list[str] | None = None) -> int:
         seeds = _seeds(args.seeds)
         cells, by_cell, specs = plan(axes, protocol, seeds, updaters)
         args.out.mkdir(parents=True, exist_ok=True)
-        print(f"vf-atlas: {len(cells)} cells x {len(seeds)} seeds: {len(specs)} runs", file=sys.stderr)
+        on_disk = {p.stem for p in (args.out / "runs").glob("*.json")} if (args.out / "runs").is_dir() else set()
+        reused = len({s.run_id for s in specs} & on_disk)  # finished earlier (the runner checks each before reuse)
+        print(f"vf-atlas: {len(cells)} cells x {len(seeds)} seeds: {len(specs)} runs ({reused} finished earlier)",
+              file=sys.stderr)  # fmt: skip
         start = time.perf_counter()
         rows = run_sweep(specs, args.out, None, n_users=protocol.n_users, workers=args.workers,
                          progress=not args.no_progress, backend=args.backend, address=args.address)  # fmt: skip
@@ -365,6 +373,9 @@ def main(argv: list[str] | None = None) -> int:
                                 backend=args.backend, progress=not args.no_progress)  # fmt: skip
         atlas["wall_s"] = round(wall, 1)
         atlas["runs"] = len(specs)
+        atlas["runs_reused"] = reused
+        atlas["simulated_s"] = round(float(sum(r.get("simulated_s", 0.0) for r in rows)), 1)
+        atlas["run_wall_s"] = round(float(sum(r.get("wall_s", 0.0) for r in rows)), 1)  # summed over workers
         atlas["versions"] = _versions()
         write_atlas(atlas, args.out, figures=not args.no_figures)
     except VFError as exc:

@@ -141,7 +141,15 @@ class Link:
 
     @property
     def label(self) -> str:
-        return f"{self.a.upper()}/{self.b.upper()}"
+        """E.g. "LQT/VM dsj_s", "GN/LQT angle q0.75"."""
+        stat = self.statistic
+        if isinstance(stat, PooledQuantile):
+            what = f"{stat.rate} q{stat.q:g}"
+        elif isinstance(stat, RatioOfSums):
+            what = f"{stat.numerator}/{stat.denominator}"
+        else:
+            what = getattr(stat, "key", type(stat).__name__)
+        return f"{self.a.upper()}/{self.b.upper()} {what}"
 
     def verdict(self, low: float, high: float) -> bool | None:
         """True (holds), False (fails) or None (undecided) for an interval [low, high] of the effect."""

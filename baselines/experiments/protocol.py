@@ -110,6 +110,11 @@ class RunSpec:
             if getattr(self, name) not in allowed:
                 raise VFError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
 
+    def canonical(self) -> RunSpec:
+        """The same run with the settings that do not concern it at their defaults (as its id already has them)."""
+        unused = {name: SETTINGS[name][0] for name, applies in _APPLIES.items() if not applies(self)}
+        return replace(self, **unused) if any(getattr(self, k) != v for k, v in unused.items()) else self
+
     @property
     def run_id(self) -> str:
         """File-name-safe unique name (settings that differ from the defaults are appended)."""
@@ -172,7 +177,7 @@ class Protocol:
                         for rep in range(self.repetitions):
                             run_seed = seed * 100_000 + user * 1_000 + h * 100 + rep * 10 + index
                             specs.append(RunSpec(task, updater, user, hand, rep, run_seed, duration, operator,
-                                                 **settings))  # fmt: skip
+                                                 **settings).canonical())  # fmt: skip
         return specs
 
     def override(self, max_users: int | None = None, duration: float | None = None,

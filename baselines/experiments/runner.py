@@ -268,6 +268,9 @@ def _work(spec: RunSpec, population_seed: int | None, n_users: int, runs_dir: st
     return row
 
 
+#: [s] the shortest time between two rewrites of results.csv during a sweep (it is always written at the end).
+TABLE_PERIOD = 5.0
+
 #: Where a sweep's runs execute (:func:`run_sweep`).
 BACKENDS = ("local", "ray")
 
@@ -404,7 +407,8 @@ def run_sweep(
     ids = {s.run_id for s in specs}
     if len(ids) != len(specs):
         raise VFError("duplicate runs in the sweep")
-    done = {r["run_id"] for r in load_results(out, heal=True)}
+    rows_by_id = {r["run_id"]: r for r in load_results(out, heal=True)}  # checked once; new rows are added as they come
+    done = set(rows_by_id)
     pending = [s for s in specs if s.run_id not in done]
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
@@ -415,13 +419,19 @@ def run_sweep(
 
         bar = tqdm(total=len(specs), initial=len(specs) - len(pending), unit="run", desc="runs", dynamic_ncols=True)
 
+    last_table = [time.monotonic()]
+
     def finished(row: dict[str, Any]) -> None:
         if bar is not None:
             bar.update(1)
             bar.set_postfix_str(f"{row['task'][:6]} {row['updater']} u{row['user']}")
         if on_done is not None:
             on_done(row)
-        _write_table(out, [r for r in load_results(out) if r["run_id"] in ids])
+        rows_by_id[row["run_id"]] = json.loads(json.dumps(json_safe(row), allow_nan=False))  # as on disk (NaN: null)
+        now = time.monotonic()
+        if now - last_table[0] >= TABLE_PERIOD:  # results.csv as the sweep goes, at most every TABLE_PERIOD s
+            _write_table(out, [r for k, r in sorted(rows_by_id.items()) if k in ids])
+            last_table[0] = now
 
     errors: list[str] = []
     try:
@@ -465,7 +475,7 @@ def run_sweep(
     finally:
         if bar is not None:
             bar.close()
-    rows = [r for r in load_results(out) if r["run_id"] in ids]
+    rows = [r for k, r in sorted(rows_by_id.items()) if k in ids]
     _write_table(out, rows)
     if errors:
         raise RuntimeError(f"{len(errors)} run(s) failed (rerun to retry them):\n" + "\n".join(errors))

@@ -86,10 +86,10 @@ def test_a_band_rule_and_too_few_runs():
 def test_a_chain_is_as_strong_as_its_weakest_link():
     rows = _rows({"lqt": [1.0, 1.02, 0.98, 1.01], "vm": [1.6, 1.7, 1.5, 1.65], "gn": [4.0, 4.1, 3.9, 4.05]})
     r = evaluate(find("dsj_s"), rows, ".")
-    assert r["holds"] is True and r["weakest_link"] == "LQT/VM" and r["effect"] == pytest.approx(1.0 / 1.6, rel=0.03)
+    assert r["holds"] is True and r["weakest_link"] == "LQT/VM dsj_s" and r["effect"] == pytest.approx(1.0 / 1.6, rel=0.03)
     swapped = [dict(row, dsj_s=row["dsj_s"] * (5.0 if row["updater"] == "vm" else 1.0)) for row in rows]
     r = evaluate(find("dsj_s"), swapped, ".")
-    assert r["holds"] is False and r["weakest_link"] == "VM/GN"
+    assert r["holds"] is False and r["weakest_link"] == "VM/GN dsj_s"
 
 
 def test_reach_rates_pool_reaches_over_runs():

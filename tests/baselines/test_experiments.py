@@ -159,8 +159,10 @@ def test_run_ids_name_every_setting_that_is_not_the_default():
     lqt = RunSpec(updater="lqt", reference="static", lqt_x_prediction="hold", sensor_noise="off", curves="exact", **base)
     assert lqt.run_id.endswith("-50s-static-exact-hold-off")
     # The x prediction is the LQT's only: a GN run with it shares the default run's id (and its result).
-    gn = RunSpec(updater="gn", lqt_x_prediction="hold", **base)
+    gn = RunSpec(updater="gn", lqt_x_prediction="hold", lqt_dt="0.001", **base)
     assert gn.run_id == RunSpec(updater="gn", **base).run_id
+    assert gn.canonical() == RunSpec(updater="gn", **base)  # and its row records the defaults, as its id does
+    assert lqt.canonical() is lqt
     with pytest.raises(ValueError, match="reference must be one of relative, static"):
         RunSpec(updater="gn", reference="moving", **base)
 
