@@ -213,7 +213,7 @@ def _markdown(atlas: dict[str, Any]) -> str:
         for f in atlas["findings"]:
             r = cell["findings"][f["name"]]
             if r["effect"] is None:
-                entries.append("n/a")
+                entries.append(f"n/a ({r['weakest_link']} not measurable)")
                 continue
             ci = "" if r["ci_low"] is None else f" [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
             entries.append(f"{_verdict(r['holds'])} {r['effect']:.3g}{ci} ({r['weakest_link']})")

@@ -241,8 +241,9 @@ def evaluate(finding: Finding, rows: Sequence[dict[str, Any]], runs_dir: str | P
     """``{name, claim, holds, effect, ci_low, ci_high, n_runs, links}`` of ``finding`` on ``rows``.
 
     ``holds``: True, False or None (undecided, or not measurable: a side without runs). ``effect``, ``ci_*`` and
-    ``n_runs`` are the weakest link's: a failing link if any, else an undecided one, else the one whose interval
-    comes closest to the rule's boundary. The bootstrap draws from ``np.random.default_rng(seed)``.
+    ``n_runs`` are the weakest link's: a failing link if any, else one that cannot be measured, else an undecided
+    one, else the one whose interval comes closest to the rule's boundary. The bootstrap draws from
+    ``np.random.default_rng(seed)``.
     """
     rng = np.random.default_rng(seed)
     links = [_link_result(link, rows, Path(runs_dir), rng) for link in finding.links]
@@ -251,7 +252,8 @@ def evaluate(finding: Finding, rows: Sequence[dict[str, Any]], runs_dir: str | P
 
     def weakness(pair):
         link, result = pair
-        rank = {False: 0, None: 1, True: 2}[result["holds"]]
+        # fails < not measurable (a side without runs: the table says which) < undecided < holds
+        rank = {False: 0, None: 2 if result["effect"] is not None else 1, True: 3}[result["holds"]]
         low, high = result["ci_low"], result["ci_high"]
         if low is None or high is None:
             return (rank, 0.0)

@@ -138,6 +138,8 @@ def test_a_two_cell_sweep_writes_the_atlas(tmp_path):
         assert set(cell["findings"]) == {f.name for f in FINDINGS}
         assert cell["findings"]["eds_angle_spread"]["effect"] is None  # no center reaching in this sweep
         assert cell["findings"]["error_vs_gc"]["links"][1]["n_runs"] == [2, 2]
+        error = cell["findings"]["error_vs_gc"]
+        assert error["holds"] is None and error["effect"] is None and error["weakest_link"] == "GN/GC error_cm"
     assert (out / "atlas.png").stat().st_size > 1000 and "| reference=static |" in (out / "atlas.md").read_text()
 
 
