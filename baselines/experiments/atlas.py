@@ -324,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     import sys
     import time
 
-    from baselines.experiments.protocol import PROTOCOLS
+    from baselines.experiments.protocol import PROTOCOLS, parse_updaters
     from baselines.experiments.report import _versions
     from baselines.experiments.runner import load_results, run_sweep
 
@@ -349,15 +349,7 @@ def main(argv: list[str] | None = None) -> int:
             raise VFError("--address is for --backend ray")
         tasks = None if args.tasks is None else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
         protocol = PROTOCOLS[args.protocol].override(args.users, args.duration, tasks=tasks)
-        updaters = None
-        if args.updaters is not None:
-            from vf_envs.phase import available_updaters
-
-            updaters = tuple(u.strip() for u in args.updaters.split(",") if u.strip())
-            unknown = sorted(set(updaters) - set(available_updaters()))
-            if unknown or not updaters:
-                raise VFError(f"--updaters: unknown {', '.join(unknown) or '(empty)'}; choose from "
-                              f"{', '.join(available_updaters())}")  # fmt: skip
+        updaters = None if args.updaters is None else parse_updaters(args.updaters)
         seeds = _seeds(args.seeds)
         cells, by_cell, specs = plan(axes, protocol, seeds, updaters)
         args.out.mkdir(parents=True, exist_ok=True)

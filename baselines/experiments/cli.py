@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from baselines._common import OneLineParser
-from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, PROTOCOLS, SETTINGS
+from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, PROTOCOLS, SETTINGS, parse_updaters
 from baselines.experiments.report import mark_stale, write_report
 from baselines.experiments.runner import BACKENDS, load_results, report_settings, run_sweep
 from baselines.profiles import sample_population
@@ -87,11 +87,7 @@ def main(argv: list[str] | None = None) -> int:
                 importlib.import_module(module)
             except ImportError as exc:
                 raise VFError(f"--import {module}: {exc}") from exc
-        known = available_updaters()
-        updaters = tuple(u.strip() for u in args.updaters.split(",") if u.strip())
-        unknown = sorted(set(updaters) - set(known))
-        if unknown or not updaters:
-            raise VFError(f"--updaters: unknown {', '.join(unknown) or '(empty)'}; choose from {', '.join(known)}")
+        updaters = parse_updaters(args.updaters)  # after the imports: they may register updaters
         tasks = tuple(t.strip() for t in args.tasks.split(",") if t.strip())
         if not tasks or set(tasks) - set(TASKS):
             bad = ", ".join(sorted(set(tasks) - set(TASKS))) or "(empty)"

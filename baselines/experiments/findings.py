@@ -32,6 +32,7 @@ object with their two methods).
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections.abc import Sequence
@@ -79,6 +80,25 @@ class RowMean:
         return float(values.mean()) if values.size else math.nan
 
 
+@functools.lru_cache(maxsize=512)
+def _near_goal_rates(log_path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """(d∠F/dt, |d|F|/dt|) of a run's samples with the EE near the goal, finite only; read once per log.
+
+    Several links read the same run, and a run shared by cells is read by each of them.
+    """
+    from baselines.experiments.runner import load_log
+
+    log = load_log(log_path)
+    dt = float(np.median(np.diff(log["time"])))
+    rates = force_rates(log["force"].astype(np.float64), dt)
+    near = np.linalg.norm(log["x"] - log["target"][0], axis=1) < NEAR_EDS
+    out = []
+    for values in (rates.direction, np.abs(rates.modulus)):
+        values = values[near[: values.shape[0]]]
+        out.append(values[np.isfinite(values)])
+    return out[0], out[1]
+
+
 @dataclass(frozen=True)
 class PooledQuantile:
     """A quantile of every sample of the runs' force rates with the EE near the goal (center reaching).
@@ -90,16 +110,10 @@ class PooledQuantile:
     rate: str
     q: float
 
-    def per_run(self, row: dict[str, Any], runs_dir: Path) -> np.ndarray:
-        from baselines.experiments.runner import load_log
-
-        log = load_log(runs_dir / f"{row['run_id']}.npz")
-        dt = float(np.median(np.diff(log["time"])))
-        rates = force_rates(log["force"].astype(np.float64), dt)
-        near = np.linalg.norm(log["x"] - log["target"][0], axis=1) < NEAR_EDS
-        values = rates.direction if self.rate == "angle" else np.abs(rates.modulus)
-        values = values[near[: values.shape[0]]]
-        values = values[np.isfinite(values)]
+    def per_run(self, row: dict[str, Any], runs_dir: Path) -> np.ndarray | None:
+        path = runs_dir / f"{row['run_id']}.npz"
+        stat = path.stat()  # the cache key carries the file's identity: a redone run is read again
+        values = _near_goal_rates(str(path), stat.st_mtime_ns, stat.st_size)[0 if self.rate == "angle" else 1]
         return values if values.size else None
 
     def of(self, data: Sequence[np.ndarray]) -> float:

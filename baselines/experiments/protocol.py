@@ -23,7 +23,8 @@ from dataclasses import dataclass, replace
 from vf_envs import VFError
 from vf_envs.envs.tasks import make_task
 
-__all__ = ["CURVE_SETS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "task_updaters"]
+__all__ = ["CURVE_SETS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "parse_updaters",
+           "task_updaters"]
 
 #: ``--curves`` choices: the tasks' demonstrated default curves, or the exact shapes they demonstrate.
 CURVE_SETS = ("demonstrated", "exact")
@@ -49,6 +50,18 @@ MIN_DURATION, MAX_DURATION = 0.2, 3600.0
 
 #: The paper's two tasks (Sec. IV-B, IV-C), the default of every protocol.
 PAPER_TASKS = ("center_reaching", "target_following")
+
+
+def parse_updaters(text: str, option: str = "--updaters") -> tuple[str, ...]:
+    """``"gn,lqt"`` -> ("gn", "lqt"), each a registered updater; else a VFError naming the unknown ones."""
+    from vf_envs.phase import available_updaters
+
+    known = available_updaters()
+    updaters = tuple(u.strip() for u in text.split(",") if u.strip())
+    unknown = sorted(set(updaters) - set(known))
+    if unknown or not updaters:
+        raise VFError(f"{option}: unknown {', '.join(unknown) or '(empty)'}; choose from {', '.join(known)}")
+    return updaters
 
 
 def task_updaters(task: str) -> tuple[str, ...]:
