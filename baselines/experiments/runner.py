@@ -13,6 +13,7 @@ time (a starting sweep removes the temporary files it finds there).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -425,9 +426,9 @@ def run_sweep(
         if bar is not None:
             bar.update(1)
             bar.set_postfix_str(f"{row['task'][:6]} {row['updater']} u{row['user']}")
+        rows_by_id[row["run_id"]] = json.loads(json.dumps(json_safe(row), allow_nan=False))  # as on disk (NaN: null)
         if on_done is not None:
             on_done(row)
-        rows_by_id[row["run_id"]] = json.loads(json.dumps(json_safe(row), allow_nan=False))  # as on disk (NaN: null)
         now = time.monotonic()
         if now - last_table[0] >= TABLE_PERIOD:  # results.csv as the sweep goes, at most every TABLE_PERIOD s
             _write_table(out, [r for k, r in sorted(rows_by_id.items()) if k in ids])
@@ -472,6 +473,10 @@ def run_sweep(
                 except BaseException:
                     pool.shutdown(wait=False, cancel_futures=True)
                     raise
+    except BaseException:  # Ctrl-C or a crash: the table lists every run that finished, then the error goes on
+        with contextlib.suppress(OSError):
+            _write_table(out, [r for k, r in sorted(rows_by_id.items()) if k in ids])
+        raise
     finally:
         if bar is not None:
             bar.close()

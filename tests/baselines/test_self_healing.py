@@ -71,3 +71,19 @@ def test_a_report_left_by_an_unfinished_sweep_is_marked_stale(tmp_path):
     assert "stale" not in fresh and "stale" not in json.loads((tmp_path / "summary.json").read_text())
     assert not (tmp_path / "report.md").read_text().startswith("> **stale")
     assert np.isfinite(fresh["target_following"][rows[0]["updater"]]["error_cm"]["mean"])
+
+
+def test_an_interrupted_sweep_leaves_a_table_of_every_finished_run(tmp_path):
+    """Ctrl-C after the first run: results.csv lists it (the table is otherwise rewritten at most every 5 s)."""
+    import csv
+
+    import pytest
+
+    def stop(row):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(_specs(), tmp_path, 0, workers=1, progress=False, on_done=stop)
+    with open(tmp_path / "results.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    assert [r["run_id"] for r in table] == [r["run_id"] for r in load_results(tmp_path)] and len(table) == 1
