@@ -277,8 +277,8 @@ def _parser():
     import argparse
 
     from baselines._common import OneLineParser
+    from baselines.experiments.cli import add_backend_arguments
     from baselines.experiments.protocol import PROTOCOLS
-    from baselines.experiments.runner import BACKENDS
 
     axes_help = "; ".join(f"{name}: {', '.join(values)}" for name, (_, values) in AXES.items())
     p = OneLineParser(
@@ -301,11 +301,7 @@ def _parser():
     p.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
     p.add_argument("--out", type=Path, default=Path("reports/atlas"), help="output directory (default reports/atlas)")
     p.add_argument("--workers", type=int, default=None, help="worker processes or local Ray CPUs (default: all cores)")
-    p.add_argument("--backend", default="local", choices=BACKENDS,
-                   help="local: processes on this machine (default); ray: Ray tasks (needs vf_envs[cluster])")  # fmt: skip
-    p.add_argument("--address", default=None,
-                   help="with --backend ray: the cluster's address ('auto': the cluster this machine belongs to); "
-                   "default: a local Ray instance with --workers CPUs")  # fmt: skip
+    add_backend_arguments(p)
     p.add_argument("--no-figures", action="store_true", help="skip atlas.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
@@ -324,6 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     import sys
     import time
 
+    from baselines.experiments.cli import check_backend_arguments
     from baselines.experiments.protocol import PROTOCOLS, parse_updaters
     from baselines.experiments.report import _versions
     from baselines.experiments.runner import load_results, run_sweep
@@ -345,8 +342,7 @@ def main(argv: list[str] | None = None) -> int:
             axes = dict(DEFAULT_AXES)
         if args.workers is not None and args.workers < 1:
             raise VFError(f"--workers must be >= 1, got {args.workers}")
-        if args.address and args.backend != "ray":
-            raise VFError("--address is for --backend ray")
+        check_backend_arguments(args)
         tasks = None if args.tasks is None else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
         protocol = PROTOCOLS[args.protocol].override(args.users, args.duration, tasks=tasks)
         updaters = None if args.updaters is None else parse_updaters(args.updaters)

@@ -25,6 +25,21 @@ from vf_envs.phase import available_updaters
 ALL_UPDATERS = available_updaters()
 
 
+def add_backend_arguments(p: argparse.ArgumentParser) -> None:
+    """``--backend`` and ``--address`` (vf-report and vf-atlas); check them with :func:`check_backend_arguments`."""
+    p.add_argument("--backend", default="local", choices=BACKENDS,
+                   help="local: worker processes on this machine (default); ray: Ray tasks (needs vf_envs[cluster])")  # fmt: skip
+    p.add_argument("--address", default=None,
+                   help="with --backend ray: the cluster's address ('auto': the cluster this machine belongs to); "
+                   "default: a local Ray instance with --workers CPUs")  # fmt: skip
+
+
+def check_backend_arguments(args: argparse.Namespace) -> None:
+    """A VFError for ``--address`` without ``--backend ray``."""
+    if args.address and args.backend != "ray":
+        raise VFError("--address is for --backend ray")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = OneLineParser(
         prog="vf-report",
@@ -60,11 +75,7 @@ def _parser() -> argparse.ArgumentParser:
                    "(default 0.01)")  # fmt: skip
     p.add_argument("--lqt-weights", default="paper", choices=SETTINGS["lqt_weights"],
                    help="the LQT's Q: paper = Sec. IV's c1, c2, c3 (default); x<k> = all three times k (R / k)")  # fmt: skip
-    p.add_argument("--backend", default="local", choices=BACKENDS,
-                   help="local: worker processes on this machine (default); ray: Ray tasks (needs vf_envs[cluster])")  # fmt: skip
-    p.add_argument("--address", default=None,
-                   help="with --backend ray: the cluster's address ('auto': the cluster this machine belongs to); "
-                   "default: a local Ray instance with --workers CPUs")  # fmt: skip
+    add_backend_arguments(p)
     p.add_argument("--tasks", default=",".join(PAPER_TASKS),
                    help=f"comma-separated registered tasks (default: {','.join(PAPER_TASKS)}; a task of your own: "
                    "import the module that calls vf_envs.register_task with --import)")  # fmt: skip
@@ -94,8 +105,7 @@ def main(argv: list[str] | None = None) -> int:
             raise VFError(f"--tasks: unknown {bad}; registered: {', '.join(TASKS)}")
         if args.workers is not None and args.workers < 1:
             raise VFError(f"--workers must be >= 1, got {args.workers}")
-        if args.address and args.backend != "ray":
-            raise VFError("--address is for --backend ray")
+        check_backend_arguments(args)
         protocol = PROTOCOLS[args.protocol].override(args.users, args.duration, tasks=tasks)
         population = sample_population(args.seed, n=protocol.n_users)
         kinds = ("scripted", "ppo") if args.operator == "both" else (args.operator,)
