@@ -25,7 +25,10 @@ def load_operator(task: str | None = None, kind: str = "ppo", *, path: Any = Non
         path: a directory written by ``vf-train`` (your own policy), instead
             of ``task``; it is validated, and nothing in it is unpickled.
         seed: seed of the operator's own noise.
-        profile: the scripted operator's :class:`~baselines.profiles.OperatorProfile`.
+        profile: the user, an :class:`~baselines.profiles.OperatorProfile`: the scripted
+            operator's whole model; a PPO operator perceives with its delay, perception noise and
+            reach cycle (:func:`baselines.ppo.observation_for`). Give the env the same user's arm
+            (``operator_profile=profile.arm``).
     """
     from vf_envs import VFError
 
@@ -35,8 +38,8 @@ def load_operator(task: str | None = None, kind: str = "ppo", *, path: Any = Non
         if path is not None:
             if task is not None:
                 raise VFError("give either task (a shipped policy) or path (your own), not both")
-            return PPOOperator(path, seed=seed)
-        return PPOOperator(shipped_policy_dir(task), seed=seed)
+            return PPOOperator(path, seed=seed, profile=profile)
+        return PPOOperator(shipped_policy_dir(task), seed=seed, profile=profile)
     if kind == "scripted":
         from baselines.profiles import OperatorProfile
         from baselines.scripted import make_scripted_operator

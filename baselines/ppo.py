@@ -1,4 +1,4 @@
-"""Learned operators: PPO (stable-baselines3) agents that perform both tasks.
+"""Learned operators: PPO (stable-baselines3) agents that perform both tasks like people (docs/design.md §5).
 
 The agent is a simulated person, so it sees the world as one
 (:class:`HumanObserver`): its own hand -- position, velocity and the force
@@ -7,21 +7,27 @@ the EE as seen, with a visuo-motor delay and noise. It never sees the phase
 s. It acts through the env's ``action_mode="hand"``: an intended hand
 displacement, turned into force by the arm impedance.
 
-Center reaching is a cycle, as for the scripted operator: the observer
-holds the instruction -- the sub-goal alternates between the arc's
-centre (the env's goal) and the start point on the curve every
-``subgoal_period`` seconds -- and the training reward measures the distance
-to that sub-goal. Target following uses the env's reward as it is.
+Training puts a person in the loop (:class:`HumanTrainingWrapper`): each
+episode draws a user's hand from the simulated population
+(:class:`HumanLoop`: the env's arm with its tremor and signal-dependent
+noise, the observer's delay and noise), and the reward adds a person's
+motor costs to the task's error (:class:`MotorCosts`: effort, force rate
+and the jerk of the intended hand trajectory, Flash & Hogan 1985). The 8
+training envs run the four updaters in turn, so one policy per task serves
+every user and every updater. How human the result is:
+:mod:`baselines.experiments.calibration` and ``scripts/eval_operators.py``.
 
-Rewards (per agent step, from the env, docs/design.md §5): ``-tracking_weight · ‖e‖``
-(10 per metre) with e to the target (following) or to the sub-goal
-(reaching); ``-effort_weight · (‖F_h‖/max_force)²`` (0.1) and
-``-force_rate_weight · mean‖dF_h/dt‖/max_force_rate`` (0.05).
+Center reaching is a cycle, as for the scripted operator: the observer
+holds the instruction -- the sub-goal alternates between the arc's centre
+(the env's goal) and the start point on the curve, one reach and one hold
+of the user each -- and the training reward measures the distance to that
+sub-goal. Target following uses the distance to the target.
 
 ``vf-train`` trains one operator; :func:`load_operator` loads a shipped one
 (or one of your own, ``path=``). The delay, the noise and the observation
 normalisation live inside the loaded operator, which therefore acts on the
-observations of the env exactly as ``gym.make`` returns them.
+observations of the env exactly as ``gym.make`` returns them; given the
+run's user (``profile=``), it perceives with that user's delay and noise.
 
 A trained operator is three files, and loading one never unpickles
 (:data:`POLICY_FILES`): ``config.json`` (checked field by field),
@@ -41,6 +47,7 @@ import os
 import sys
 import time
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from importlib import resources
 from pathlib import Path
@@ -59,12 +66,16 @@ from vf_envs.registration import env_id
 __all__ = [
     "PPO_DEFAULTS",
     "HumanObservationConfig",
-    "HumanObservationWrapper",
+    "HumanLoop",
     "HumanObserver",
+    "HumanTrainingWrapper",
+    "MotorCosts",
     "POLICY_FILES",
     "PPOOperator",
     "SHIPPED_POLICIES",
+    "intended_jerk",
     "make_training_env",
+    "observation_for",
     "ppo_config",
     "train",
 ]
@@ -84,7 +95,7 @@ OBS_DIM = 15
 #: PPO hyper-parameters (stable-baselines3 names), overridable by ``--config FILE`` (JSON).
 PPO_DEFAULTS: dict[str, Any] = {
     "learning_rate": 3e-4,
-    "n_steps": 2048,  # per env: 41 s of experience each rollout
+    "n_steps": 256,  # per env: 2048 steps per rollout with the default 8 envs, as many as one env of 2048 gave
     "batch_size": 512,
     "n_epochs": 5,
     "gamma": 0.98,  # 50 steps (1 s) of horizon at 50 Hz
@@ -95,10 +106,21 @@ PPO_DEFAULTS: dict[str, Any] = {
     "max_grad_norm": 0.5,
     "net_arch": [64, 64],
     "log_std_init": -1.0,
+    "use_sde": False,  # generalised state-dependent exploration (Raffin et al., CoRL 2021): smooth exploration noise
+    "sde_sample_freq": -1,  # with use_sde: steps between new noise matrices (-1: once per rollout)
     "episode_seconds": 20.0,  # training episodes (the tasks' own are 50-60 s)
-    "eval_freq": 50000,  # env steps between evaluations (summed over envs)
+    "eval_freq": 100000,  # env steps between evaluations (summed over envs)
     "eval_episodes": 2,
 }
+
+#: Envs of a training by default, and how they may run (stable-baselines3's DummyVecEnv or SubprocVecEnv).
+#: In one process 8 envs gave 1620 env steps/s against 734 for 2 subprocesses (scripts/bench_training.py,
+#: BENCHMARKS.md): a step's inter-process round trip costs about as much as the step, and one batched
+#: forward pass serves all 8.
+DEFAULT_ENVS = 8
+#: The updaters a policy trains with by default: the four it is compared on.
+DEFAULT_UPDATERS = "lqt,gn,vm,gc"
+VEC_ENVS = ("dummy", "subproc")
 
 #: Type and range of each PPO option: (type, minimum, maximum, minimum included).
 _PPO_SCHEMA: dict[str, tuple[type, float, float, bool]] = {
@@ -113,6 +135,8 @@ _PPO_SCHEMA: dict[str, tuple[type, float, float, bool]] = {
     "vf_coef": (float, 0.0, 10.0, True),
     "max_grad_norm": (float, 0.0, 1000.0, False),
     "log_std_init": (float, -20.0, 5.0, True),
+    "use_sde": (bool, 0, 1, True),
+    "sde_sample_freq": (int, -1, 1_000_000, True),
     "episode_seconds": (float, 0.2, 3600.0, True),
     "eval_freq": (int, 1000, 10**9, True),
     "eval_episodes": (int, 1, 1000, True),
@@ -136,6 +160,10 @@ def ppo_config(config: Any = None) -> dict[str, Any]:
     cfg = {**PPO_DEFAULTS, **config}
     for name, (kind, low, high, closed) in _PPO_SCHEMA.items():
         value = cfg[name]
+        if kind is bool:
+            if not isinstance(value, bool):
+                raise VFError(f"PPO option {name} must be true or false, got {value!r}")
+            continue
         ok_type = (isinstance(value, int) if kind is int else isinstance(value, (int, float))) and not isinstance(value, bool)
         if not ok_type or (kind is float and not math.isfinite(value)):
             raise VFError(f"PPO option {name} must be {'an integer' if kind is int else 'a number'}, got {value!r}")
@@ -148,29 +176,186 @@ def ppo_config(config: Any = None) -> dict[str, Any]:
     return cfg
 
 
+def _check_fields(obj: Any, positive: tuple[str, ...] = ()) -> None:
+    """Every field a finite number >= 0 (those in ``positive`` > 0); a VFError names the first that is not."""
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise VFError(f"{f.name} must be a finite number >= 0, got {v!r}")
+        if f.name in positive and v <= 0:
+            raise VFError(f"{f.name} must be > 0, got {v!r}")
+
+
 @dataclass(frozen=True)
 class HumanObservationConfig:
-    """What the learned operator perceives.
+    """What the learned operator perceives, when no user profile sets it (:func:`observation_for`).
 
     Attributes:
-        delay: visuo-motor delay of the seen target and EE [s] (0.15-0.25 s, docs/design.md §5).
+        delay: visuo-motor delay of the seen target and EE [s] (0.15-0.25 s, [Mi93] in
+            :mod:`baselines.profiles`).
         position_noise: std of the seen positions [m].
         subgoal_period: center reaching, seconds at each sub-goal (centre, curve).
-        tracking_weight: center reaching reward per metre from the sub-goal.
     """
 
-    delay: float = 0.15
-    position_noise: float = 0.001
-    subgoal_period: float = 3.0
-    tracking_weight: float = 10.0
+    delay: float = 0.2
+    position_noise: float = 0.0005
+    subgoal_period: float = 2.7
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise VFError(f"{f.name} must be a finite number >= 0, got {v!r}")
-        if self.subgoal_period <= 0:
-            raise VFError(f"subgoal_period must be > 0, got {self.subgoal_period}")
+        _check_fields(self, positive=("subgoal_period",))
+
+
+def observation_for(profile: Any, base: HumanObservationConfig | None = None) -> HumanObservationConfig:
+    """What the user of ``profile`` (an :class:`~baselines.profiles.OperatorProfile`) perceives.
+
+    The delay and the perception noise are the profile's; a center-reaching
+    sub-goal lasts one reach and one hold (``reach_duration +
+    hold_duration``), the cycle of the scripted operator. ``profile=None``
+    gives ``base`` (default: :class:`HumanObservationConfig`).
+    """
+    if profile is None:
+        return base or HumanObservationConfig()
+    return HumanObservationConfig(delay=float(profile.delay), position_noise=float(profile.perception_noise),
+                                  subgoal_period=float(profile.reach_duration + profile.hold_duration))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class MotorCosts:
+    """The learned operator's reward: the task's error and a person's motor costs (docs/design.md §5.2).
+
+    Per agent step of length Δt:
+
+        r = - tracking_weight · ‖e‖
+            - effort_weight · mean ‖F_h‖² / max_force²
+            - force_rate_weight · mean ‖dF_h/dt‖ / max_force_rate
+            - jerk_weight · log(1 + ‖j‖² / jerk_scale²)
+
+    e is the EE's distance to the target (following) or to the current
+    sub-goal (reaching) [m]; F_h the hand's force on the handle over the
+    step's physics ticks (the env's own terms). j is the jerk of the
+    intended hand trajectory, the third backward difference over Δt³ of
+    p_k = x_k + hand_reach · a_k, where the hand means to be at step k (the
+    env's ``info["hand_intent"]``, x_k the EE at the step's start):
+    the smoothness cost of minimum-jerk theory (Flash & Hogan, J. Neurosci.
+    1985). For ‖j‖ well below ``jerk_scale`` the term is that squared
+    jerk, ‖j‖² / jerk_scale²; the logarithm bounds what a single jerky step
+    costs (a policy whose steps all cost much more than a failure learns to
+    fail: with the plain square, the exploration noise of an untrained policy
+    cost 4-40 per step, and the policies drove the arm into a physics
+    failure within 0.5 s to stop paying; docs/design.md §5.2). The
+    trajectory starts at rest at the first EE position, so a jump of the
+    intent at the start is paid for.
+
+    Attributes:
+        tracking_weight: per metre of error. The task: without it nothing is tracked.
+        effort_weight: per (‖F_h‖ / max_force)². Effort: keeps the hand from pushing
+            harder than the task needs; with the force-rate term it sets the mean ‖F‖.
+        force_rate_weight: per mean ‖dF_h/dt‖ / max_force_rate. Discourages fast force
+            changes (the hand's force-rate limit, :class:`vf_envs.control.ArmImpedance`).
+        jerk_weight: per log(1 + (‖j‖ / jerk_scale)²). Smoothness: the larger, the
+            smoother and the slower the hand; it trades tracking error for DSJ(ẍ).
+        jerk_scale: jerk counted as one unit [m/s³]. 1000 m/s³ is about what the
+            scripted users' intent has (median 420-840 m/s³ over a run,
+            docs/design.md §5.2): at 50 Hz the intent's small step-to-step
+            corrections, not the reach itself (a 10 cm minimum-jerk reach in
+            1 s peaks at 6 m/s³), set the jerk.
+        jerk_warmup: fraction of a training's steps over which the smoothness weight
+            rises linearly from 0 to ``jerk_weight`` (a curriculum: the jerk of the
+            early, untrained policy would drown the tracking term; docs/design.md §5.2).
+        failure_penalty: paid once when the episode ends in a failure (physics, workspace).
+            It must outweigh the discounted cost of going on, Σ γᵏ c = c / (1 - γ) (50 c at
+            γ = 0.98), or a policy whose steps cost c learns to end its episodes: with the
+            env's default of 10, policies that paid 15 per step for jerk drove the arm into a
+            physics failure within 0.5 s.
+    """
+
+    tracking_weight: float = 3.0
+    effort_weight: float = 0.1
+    force_rate_weight: float = 0.05
+    jerk_weight: float = 0.2
+    jerk_scale: float = 1000.0
+    jerk_warmup: float = 0.5
+    failure_penalty: float = 1000.0
+
+    def __post_init__(self) -> None:
+        _check_fields(self, positive=("jerk_scale",))
+        if self.jerk_warmup > 1:
+            raise VFError(f"jerk_warmup must lie in [0, 1] (a fraction of the training), got {self.jerk_warmup!r}")
+
+    def env_weights(self) -> dict[str, float]:
+        """The env's own reward weights (``gym.make`` keyword arguments) for the task's terms."""
+        return {"tracking_weight": self.tracking_weight, "effort_weight": self.effort_weight,
+                "force_rate_weight": self.force_rate_weight, "failure_penalty": self.failure_penalty}  # fmt: skip
+
+    def jerk_cost(self, jerk: np.ndarray) -> np.ndarray:
+        """The smoothness term (>= 0, to be subtracted) of jerks ``jerk`` (..., 3) [m/s³]."""
+        jerk = np.asarray(jerk, dtype=np.float64)
+        return self.jerk_weight * np.log1p(np.sum(jerk * jerk, axis=-1) / self.jerk_scale**2)
+
+
+#: Per-task costs where the defaults of :class:`MotorCosts` do not calibrate (docs/design.md §5.3): in center
+#: reaching, tracking_weight 3 left the policy short of the goal (no reach within 1 cm); 6 is used there.
+TASK_COSTS: dict[str, MotorCosts] = {"center_reaching": MotorCosts(tracking_weight=6.0, jerk_weight=0.15)}
+
+
+def default_costs(task: str) -> MotorCosts:
+    """The motor costs a task trains with when none are given (:data:`TASK_COSTS`, else :class:`MotorCosts`)."""
+    return TASK_COSTS.get(task, MotorCosts())
+
+
+def intended_jerk(positions: np.ndarray, dt: float) -> np.ndarray:
+    """Jerk (n, 3) [m/s³] of an intended hand trajectory ``positions`` (n, 3) sampled every ``dt``.
+
+    The third backward difference over dt³, the trajectory taken at rest at
+    ``positions[0]`` before it starts (so the first rows see a start from rest).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) < 1 or not np.isfinite(p).all():
+        raise VFError(f"positions must be a finite (n, 3) array, got shape {p.shape}")
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise VFError(f"dt must be a positive number of seconds, got {dt!r}")
+    padded = np.vstack([np.repeat(p[:1], 3, axis=0), p])
+    return np.diff(padded, n=3, axis=0) / dt**3
+
+
+@dataclass(frozen=True)
+class HumanLoop:
+    """Who the operator is during training: the population's users, drawn per episode (domain randomisation).
+
+    Attributes:
+        population: True: each training episode draws a user from
+            :func:`~baselines.profiles.sample_population` and one of their hands; the
+            env's arm (stiffness, damping, hand mass, tremor, signal-dependent noise,
+            force-rate limit) and the observer's delay, perception noise and sub-goal
+            period are that hand's (:func:`observation_for`). False: the default arm
+            and :class:`HumanObservationConfig`.
+        population_seed: the users of training come from ``sample_population(population_seed + k)``,
+            k in [0, population_size) drawn per episode. vf-report's users are
+            ``sample_population(seed)`` for its small seeds: a policy never meets them in training.
+        population_size: how many population seeds training draws from.
+    """
+
+    population: bool = True
+    population_seed: int = 1_000_000
+    population_size: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.population, bool):
+            raise VFError(f"population must be true or false, got {self.population!r}")
+        for name in ("population_seed", "population_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "population_size" else 0):
+                raise VFError(f"{name} must be an integer >= {1 if name == 'population_size' else 0}, got {v!r}")
+
+    def draw(self, rng: np.random.Generator) -> Any:
+        """The profile of one hand of one user, drawn with ``rng`` (None without a population)."""
+        from baselines.profiles import sample_population
+
+        if not self.population:
+            return None
+        users = sample_population(self.population_seed + int(rng.integers(self.population_size)))
+        user = users[int(rng.integers(len(users)))]
+        return user.profile("dominant" if rng.random() < 0.5 else "non_dominant")
 
 
 class HumanObserver:
@@ -178,16 +363,18 @@ class HumanObserver:
 
     def __init__(self, task: str, config: HumanObservationConfig, agent_dt: float, max_force: float,
                  seed: int | np.random.SeedSequence | None = 0):  # fmt: skip
-        self.task, self.config = task, config
+        self.task = task
         #: A fixed goal makes the instruction a cycle between the goal and the start (center reaching).
         self.cycle = not make_task(task).moving_target
         self.agent_dt, self.max_force = float(agent_dt), float(max_force)
-        self._lag = int(round(config.delay / agent_dt))  # the delay, rounded to whole agent steps
         self._seed = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        self.reset()
+        self.reset(config)
 
-    def reset(self) -> None:
-        """Start a new episode (a fresh noise stream from the seed sequence)."""
+    def reset(self, config: HumanObservationConfig | None = None) -> None:
+        """Start a new episode (a fresh noise stream from the seed sequence), perceiving as ``config`` says."""
+        if config is not None:
+            self.config = config
+            self._lag = int(round(config.delay / self.agent_dt))  # the delay, rounded to whole agent steps
         self._rng = np.random.default_rng(self._seed.spawn(1)[0])
         self._seen: deque = deque(maxlen=self._lag + 6)
         self._steps = 0
@@ -217,70 +404,186 @@ class HumanObserver:
                                x - x_seen]).astype(np.float32)  # fmt: skip
 
 
-class HumanObservationWrapper(gym.Wrapper):
-    """Training wrapper: human-like observations, and the sub-goal reward of center reaching."""
+class HumanTrainingWrapper(gym.Wrapper):
+    """Training wrapper: a user drawn per episode, human-like observations, the motor costs of the reward.
 
-    def __init__(self, env: gym.Env, task: str, config: HumanObservationConfig, seed: int | None = 0):
+    At each ``reset`` the :class:`HumanLoop` draws a user's hand (from the
+    wrapper's generator, seeded by ``seed``): the env's arm becomes theirs
+    (``set_operator_profile``) and the observer perceives with their delay
+    and noise. Each step's reward is :class:`MotorCosts`' (the center-reaching
+    tracking term measured to the current sub-goal). ``info`` keeps the env's
+    scalar entries (the error, the reward terms, a failure) and gains
+    ``reward_jerk`` and, in center reaching, ``subgoal_error`` [m].
+    """
+
+    def __init__(self, env: gym.Env, task: str, config: HumanObservationConfig, costs: MotorCosts | None = None,
+                 loop: HumanLoop | None = None, seed: int | None = 0) -> None:  # fmt: skip
         super().__init__(env)
         base = env.unwrapped
+        self.base_config, self.costs, self.loop = config, costs or default_costs(task), loop or HumanLoop()
+        self._rng = np.random.default_rng(seed)
         self.observer = HumanObserver(task, config, base.agent_dt, base.max_force, seed)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
+        self.profile: Any = None
+        self.jerk_factor = 1.0  # the warm-up's share of the smoothness weight (set_jerk_factor)
+        self._intent = np.zeros((4, 3))  # the last four intended hand positions, newest last
+        self._dt3 = base.agent_dt**3
+
+    def set_jerk_factor(self, factor: float) -> None:
+        """Scale the smoothness term by ``factor`` in [0, 1] (the training's warm-up, :class:`MotorCosts`)."""
+        if not 0.0 <= factor <= 1.0:
+            raise VFError(f"the jerk factor must lie in [0, 1], got {factor!r}")
+        self.jerk_factor = float(factor)
 
     def reset(self, **kwargs):  # noqa: D102
+        self.profile = self.loop.draw(self._rng)
+        if self.profile is not None:
+            self.env.unwrapped.set_operator_profile(self.profile.arm)
         obs, info = self.env.reset(**kwargs)
-        self.observer.reset()
+        self.observer.reset(observation_for(self.profile, self.base_config))
+        self._intent[:] = info["hand_intent"]  # at rest, where the hand holds the handle
         return self.observer(obs), info
 
     def step(self, action):  # noqa: D102
         obs, reward, terminated, truncated, info = self.env.step(action)
         policy_obs = self.observer(obs)
-        if self.observer.cycle and "failure" not in info:
+        self._intent = np.roll(self._intent, -1, axis=0)
+        self._intent[-1] = info["hand_intent"]
+        jerk = (self._intent[3] - 3 * self._intent[2] + 3 * self._intent[1] - self._intent[0]) / self._dt3
+        jerk_term = -self.jerk_factor * float(self.costs.jerk_cost(jerk))
+        reward += jerk_term
+        # Only the scalars (error, reward terms, failure): vec envs deep-copy every info at every step.
+        info = {k: v for k, v in info.items() if isinstance(v, (float, int, str))}
+        info["reward_jerk"] = jerk_term
+        if self.observer.cycle:
             error = float(np.linalg.norm(obs[OBS.ee_position] - self.observer.subgoal))
-            reward = -self.observer.config.tracking_weight * error + info["reward_effort"] + info["reward_force_rate"]
-            info = {**info, "subgoal_error": error}
+            reward += -self.costs.tracking_weight * error - info["reward_tracking"]
+            info["subgoal_error"] = error
         return policy_obs, reward, terminated, truncated, info
 
 
 def make_training_env(task: str, updater: str, seed: int, observation: HumanObservationConfig,
                       episode_seconds: float | None = None, monitor_dir: str | None = None,
-                      agent_dt: float = 0.02) -> gym.Env:  # fmt: skip
-    """One training env: the task's env, human observations, a Monitor (episode stats)."""
+                      agent_dt: float = 0.02, costs: MotorCosts | None = None,
+                      loop: HumanLoop | None = None) -> gym.Env:  # fmt: skip
+    """One training env: the task's env, a user per episode, human observations and costs, a Monitor."""
     from stable_baselines3.common.monitor import Monitor
 
-    kwargs: dict[str, Any] = {"updater": updater, "agent_dt": agent_dt}
+    costs = costs or default_costs(task)
+    kwargs: dict[str, Any] = {"updater": updater, "agent_dt": agent_dt, **costs.env_weights()}
     seconds = episode_seconds if episode_seconds is not None else make_task(task).duration
     kwargs["max_episode_steps"] = int(round(seconds / agent_dt))
     env = gym.make(_module_env_id(task), **kwargs)
-    env = HumanObservationWrapper(env, task, observation, seed=seed)
-    return Monitor(env, monitor_dir, info_keywords=("tracking_error",)) if monitor_dir else Monitor(env)
+    env = HumanTrainingWrapper(env, task, observation, costs, loop, seed=seed)
+    keywords = ("tracking_error", "reward_jerk")
+    return Monitor(env, monitor_dir, info_keywords=keywords) if monitor_dir else Monitor(env)
 
 
-def _env_factory(task, updater, seed, observation, episode_seconds, monitor_dir, agent_dt=0.02):
+def _env_factory(task, updater, seed, observation, episode_seconds, monitor_dir, agent_dt=0.02, costs=None, loop=None):
     def make():
         import torch
 
         die_with_parent()  # in a SubprocVecEnv worker: exit with the trainer (no orphans after a kill -9)
         torch.set_num_threads(1)
-        env = make_training_env(task, updater, seed, observation, episode_seconds, monitor_dir, agent_dt)
+        env = make_training_env(task, updater, seed, observation, episode_seconds, monitor_dir, agent_dt, costs, loop)
         env.reset(seed=seed)
         return env
 
     return make
 
 
-def train(task: str, updater: str, timesteps: int, seed: int, out: str | os.PathLike[str], *, n_envs: int | None = None,
+def _updater_list(updater: str | Sequence[str]) -> list[str]:
+    """The updaters of ``updater`` ("lqt", "lqt,gn", or a sequence), each checked."""
+    from vf_envs.phase import available_updaters
+
+    names = [u.strip() for u in updater.split(",")] if isinstance(updater, str) else list(updater)
+    known = available_updaters()
+    bad = [u for u in names if not isinstance(u, str) or u not in known]
+    if not names or bad:
+        raise VFError(f"updater: unknown {', '.join(map(repr, bad)) or '(none given)'}; choose from {', '.join(known)}")
+    return names
+
+
+def _warmup_callback(costs: MotorCosts, timesteps: int) -> Any:
+    """A callback that raises the smoothness weight from 0 to its value over ``costs.jerk_warmup`` of the training."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    span = costs.jerk_warmup * timesteps
+
+    class JerkWarmup(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            factor = 1.0 if span <= 0 else min(1.0, self.num_timesteps / span)
+            self.training_env.env_method("set_jerk_factor", factor)
+            self.logger.record("train/jerk_factor", factor)
+
+        def _on_step(self) -> bool:
+            return True
+
+    return JerkWarmup()
+
+
+def _timing_callbacks(model: Any) -> tuple[Any, dict[str, float]]:
+    """A callback and the dict it fills: seconds spent collecting rollouts, in the policy's forward, in updates."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    times = {"rollout_s": 0.0, "forward_s": 0.0, "update_s": 0.0, "forward_calls": 0.0}
+    clock = {"forward": 0.0, "phase": time.perf_counter()}
+
+    def before(*_):
+        clock["forward"] = time.perf_counter()
+
+    def after(*_):
+        times["forward_s"] += time.perf_counter() - clock["forward"]
+        times["forward_calls"] += 1
+
+    # forward() runs only when a rollout picks actions (updates call evaluate_actions, predict calls _predict).
+    model.policy.register_forward_pre_hook(before)
+    model.policy.register_forward_hook(after)
+
+    class Timing(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            now = time.perf_counter()
+            if self.num_timesteps > 0:
+                times["update_s"] += now - clock["phase"]
+            clock["phase"] = now
+
+        def _on_rollout_end(self) -> None:
+            now = time.perf_counter()
+            times["rollout_s"] += now - clock["phase"]
+            clock["phase"] = now
+
+        def _on_training_end(self) -> None:
+            times["update_s"] += time.perf_counter() - clock["phase"]
+
+        def _on_step(self) -> bool:
+            return True
+
+    return Timing(), times
+
+
+def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, out: str | os.PathLike[str], *,
+          n_envs: int | None = None,
           config: dict[str, Any] | None = None, observation: HumanObservationConfig | None = None,
-          progress_bar: bool = True, vec_env: str = "subproc", command: str | None = None) -> Path:  # fmt: skip
+          costs: MotorCosts | None = None, loop: HumanLoop | None = None, progress_bar: bool = True,
+          vec_env: str = "dummy", command: str | None = None) -> Path:  # fmt: skip
     """Train a PPO operator; returns the directory holding it (:data:`POLICY_FILES`, loadable by PPOOperator).
+
+    Each env of training draws a user per episode (``loop``, :class:`HumanLoop`)
+    and is rewarded with ``costs`` (:class:`MotorCosts`); ``observation`` is
+    what the operator perceives when no user's profile sets it. ``updater``:
+    one phase updater, or several (a sequence or "lqt,gn,vm,gc"): env i of
+    the ``n_envs`` runs the (i mod k)-th, so that one policy learns to work
+    with every fixture it will be compared on; the evaluation env runs the
+    first.
 
     Writes under ``out``: ``policy.pt`` (the policy's weights),
     ``normalization.npz`` (observation and reward statistics),
-    ``config.json`` (hyper-parameters, observer, versions, throughput, the
-    format), ``model.zip`` (stable-baselines3's own, for resuming training;
-    never read by the operator), ``tb/`` (TensorBoard),
-    ``eval/evaluations.npz`` and ``best_model.zip`` (EvalCallback),
-    ``checkpoints/`` (stable-baselines3's, with its pickled VecNormalize) and
-    ``learning_curve.png``.
+    ``config.json`` (hyper-parameters, observer, costs, the human loop,
+    versions, where the time went, the format), ``model.zip``
+    (stable-baselines3's own, for resuming training; never read by the
+    operator), ``tb/`` (TensorBoard), ``eval/evaluations.npz`` and
+    ``best_model.zip`` (EvalCallback), ``checkpoints/`` (stable-baselines3's,
+    with its pickled VecNormalize) and ``learning_curve.png``.
     """
     import torch
     from stable_baselines3 import PPO
@@ -288,24 +591,30 @@ def train(task: str, updater: str, timesteps: int, seed: int, out: str | os.Path
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     make_task(task)  # raises for an unknown name, listing the registered ones
+    updaters = _updater_list(updater)
     cfg = ppo_config(config)
-    observation = observation or HumanObservationConfig()
-    n_envs = n_envs or os.cpu_count() or 1
+    observation, costs, loop = observation or HumanObservationConfig(), costs or default_costs(task), loop or HumanLoop()
+    n_envs = n_envs or DEFAULT_ENVS
+    if vec_env not in VEC_ENVS:
+        raise VFError(f"vec_env must be one of {', '.join(VEC_ENVS)}, got {vec_env!r}")
     if cfg["batch_size"] > cfg["n_steps"] * n_envs:
         raise VFError(f"PPO option batch_size ({cfg['batch_size']}) cannot exceed n_steps x envs "
                       f"({cfg['n_steps']} x {n_envs})")  # fmt: skip
     out = Path(out)
     (out / "monitor").mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
-    factories = [_env_factory(task, updater, seed + 1000 * i, observation, cfg["episode_seconds"], str(out / "monitor"))
-                 for i in range(n_envs)]  # fmt: skip
+    # One Monitor file per env (monitor/<i>.monitor.csv): envs sharing one file would interleave their lines.
+    factories = [_env_factory(task, updaters[i % len(updaters)], seed + 1000 * i, observation, cfg["episode_seconds"],
+                              str(out / "monitor" / str(i)), costs=costs, loop=loop) for i in range(n_envs)]  # fmt: skip
     venv_cls = SubprocVecEnv if (vec_env == "subproc" and n_envs > 1) else DummyVecEnv
     kwargs = {"start_method": "spawn"} if venv_cls is SubprocVecEnv else {}
     venv = VecNormalize(venv_cls(factories, **kwargs), norm_obs=True, norm_reward=True, gamma=cfg["gamma"])
-    eval_env = VecNormalize(DummyVecEnv([_env_factory(task, updater, seed + 999_999, observation, None, None)]),
+    eval_env = VecNormalize(DummyVecEnv([_env_factory(task, updaters[0], seed + 999_999, observation, None, None,
+                                                      costs=costs, loop=loop)]),
                             training=False, norm_reward=False)  # fmt: skip
     ppo_kwargs = {k: cfg[k] for k in ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda",
-                                      "clip_range", "ent_coef", "vf_coef", "max_grad_norm")}  # fmt: skip
+                                      "clip_range", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
+                                      "sde_sample_freq")}  # fmt: skip
     model = PPO("MlpPolicy", venv, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu",
                 policy_kwargs={"net_arch": list(cfg["net_arch"]), "log_std_init": cfg["log_std_init"]},
                 **ppo_kwargs)  # fmt: skip
@@ -313,18 +622,31 @@ def train(task: str, updater: str, timesteps: int, seed: int, out: str | os.Path
                            log_path=str(out / "eval"), best_model_save_path=str(out / "eval"), deterministic=True)  # fmt: skip
     ckpt_cb = CheckpointCallback(save_freq=max(100_000 // n_envs, 1), save_path=str(out / "checkpoints"),
                                  save_vecnormalize=True)  # fmt: skip
+    timing_cb, times = _timing_callbacks(model)
     start = time.perf_counter()
-    model.learn(total_timesteps=int(timesteps), callback=[eval_cb, ckpt_cb], progress_bar=progress_bar)
+    callbacks = [timing_cb, _warmup_callback(costs, int(timesteps)), eval_cb, ckpt_cb]
+    model.learn(total_timesteps=int(timesteps), callback=callbacks, progress_bar=progress_bar)
     wall = time.perf_counter() - start
     with atomic_write(out / "model.zip", "wb") as fh:  # stable-baselines3's format, for resuming training
         model.save(fh)
     _save_policy(out, model, venv)
     base = eval_env.venv.envs[0].unwrapped
+    steps = int(model.num_timesteps)
+    env_s = max(times["rollout_s"] - times["forward_s"], 1e-9)  # rollouts: env steps (and evaluations), forwards
     meta = {
-        "task": task, "updater": updater, "timesteps": int(timesteps), "seed": seed, "n_envs": n_envs,
-        "ppo": cfg, "observation": asdict(observation), "agent_dt": base.agent_dt, "max_force": base.max_force,
-        "wall_s": round(wall, 1), "env_steps_per_s": round(model.num_timesteps / wall, 1),
-        "num_timesteps": int(model.num_timesteps), "command": command,
+        "task": task, "updater": ",".join(updaters), "timesteps": int(timesteps), "seed": seed, "n_envs": n_envs,
+        "vec_env": venv_cls.__name__, "ppo": cfg, "observation": asdict(observation), "costs": asdict(costs),
+        "human_loop": asdict(loop), "agent_dt": base.agent_dt, "max_force": base.max_force,
+        "wall_s": round(wall, 1), "env_steps_per_s": round(steps / wall, 1), "num_timesteps": steps,
+        "timing": {
+            "rollout_s": round(times["rollout_s"], 1), "policy_forward_s": round(times["forward_s"], 1),
+            "update_s": round(times["update_s"], 1),
+            "rollout_env_steps_per_s": round(steps / env_s, 1),
+            "policy_forward_steps_per_s": round(steps / max(times["forward_s"], 1e-9), 1),
+            "update_steps_per_s": round(steps / max(times["update_s"], 1e-9), 1),
+            "note": "rollout_s includes the EvalCallback's episodes; env steps are summed over the envs",
+        },
+        "command": command,
         "versions": package_versions(("vf-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")),
         "policy": {"format": POLICY_FORMAT, "obs_dim": OBS_DIM, "act_dim": 3},
     }  # fmt: skip
@@ -337,34 +659,48 @@ def train(task: str, updater: str, timesteps: int, seed: int, out: str | os.Path
 
 
 def _learning_curve(out: Path) -> None:
-    """learning_curve.png: mean reward per step of the evaluations and of the training episodes."""
+    """learning_curve.png: (a) reward per step, evaluations and training episodes; (b) training episodes ended early.
+
+    Training episodes are binned by env step (20 bins): the median reward per step of each bin (a failure's
+    penalty would dwarf a mean) and the share of its episodes that ended before their step limit (a failure).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(6, 5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     files = sorted((out / "monitor").glob("*monitor.csv"))
-    steps, per_step = [], []
+    steps, per_step, early = [], [], []
     for path in files:  # each env's episodes, placed at (its own steps) x (number of envs)
+        rows = [line.split(",")[:2] for line in path.read_text().splitlines()[2:]]
+        longest = max((int(length) for _, length in rows), default=0)
         total = 0
-        for line in path.read_text().splitlines()[2:]:
-            r, length = line.split(",")[:2]
+        for r, length in rows:
             total += int(length)
             steps.append(total * len(files))
             per_step.append(float(r) / int(length))
+            early.append(int(length) < longest)
     if per_step:
-        ax.plot(steps, per_step, ".", ms=2, alpha=0.4, label="training episodes")
+        order = np.argsort(steps)
+        bins = np.array_split(order, min(20, len(order)))
+        centre = [np.mean(np.asarray(steps)[b]) for b in bins]
+        ax.plot(centre, [np.median(np.asarray(per_step)[b]) for b in bins], ".-", label="training episodes (median)")
+        bx.plot(centre, [100 * np.mean(np.asarray(early)[b]) for b in bins], ".-", color="C3")
     evals = out / "eval" / "evaluations.npz"
     if evals.exists():
         with np.load(evals) as d:
             ax.plot(d["timesteps"], (d["results"] / d["ep_lengths"]).mean(axis=1), "o-", label="evaluation (deterministic)")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("mean reward per step")
+    ax.set_ylabel("reward per step")
+    ax.set_title("(a) reward per agent step", fontsize=9, loc="left")
+    bx.set_title("(b) training episodes ended by a failure", fontsize=9, loc="left")
+    bx.set_ylabel("%")
+    bx.set_xlabel("env steps (all envs)")
     meta_path = out / "config.json"
     if meta_path.exists():
         meta = json.loads(meta_path.read_text())
-        ax.set_title(f"PPO, {meta['task']} with {meta['updater'].upper()}, {meta['wall_s'] / 60:.0f} min", fontsize=10)
+        fig.suptitle(f"PPO, {meta['task']} with {meta['updater'].upper().replace(',', ', ')}, "
+                     f"{meta['wall_s'] / 60:.1f} min", fontsize=10)  # fmt: skip
     if per_step or evals.exists():
         ax.legend(fontsize=8)
     fig.tight_layout()
@@ -376,7 +712,7 @@ def _learning_curve(out: Path) -> None:
 #: The files of a trained operator that loading reads (nothing in them is unpickled).
 POLICY_FILES = ("config.json", "policy.pt", "normalization.npz")
 #: Version of that layout, stored in ``config.json`` as ``policy.format``.
-POLICY_FORMAT = 1
+POLICY_FORMAT = 2  # 2: the observer's config without reward weights; costs and human_loop
 _MAX_WIDTH = 4096
 
 
@@ -406,7 +742,8 @@ def _read_meta(directory: Path) -> dict[str, Any]:
     where = f"{directory / 'config.json'}"
     policy = meta.get("policy")
     if not isinstance(policy, dict) or policy.get("format") != POLICY_FORMAT:
-        raise VFError(f"{where}: policy.format must be {POLICY_FORMAT} (written by vf-train), got {policy!r}")
+        raise VFError(f"{where}: policy.format must be {POLICY_FORMAT} (written by this version's vf-train; "
+                      f"retrain an older policy), got {policy!r}")
     if policy.get("obs_dim") != OBS_DIM or policy.get("act_dim") != 3:
         raise VFError(f"{where}: policy.obs_dim/act_dim must be {OBS_DIM}/3, got {policy!r}")
     task = meta.get("task")
@@ -424,13 +761,14 @@ def _read_meta(directory: Path) -> dict[str, Any]:
         v = meta.get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
             raise VFError(f"{where}: {key} must be a positive number, got {v!r}")
-    obs = meta.get("observation")
-    if not isinstance(obs, dict):
-        raise VFError(f"{where}: observation must be an object of HumanObservationConfig fields, got {obs!r}")
-    try:
-        HumanObservationConfig(**obs)
-    except TypeError as exc:
-        raise VFError(f"{where}: observation: {exc}") from exc
+    for key, cls in (("observation", HumanObservationConfig), ("costs", MotorCosts), ("human_loop", HumanLoop)):
+        section = meta.get(key)
+        if not isinstance(section, dict):
+            raise VFError(f"{where}: {key} must be an object of {cls.__name__} fields, got {section!r}")
+        try:
+            cls(**section)
+        except (TypeError, VFError) as exc:
+            raise VFError(f"{where}: {key}: {exc}") from exc
     return meta
 
 
@@ -457,8 +795,11 @@ def _build_policy(meta: dict[str, Any], weights_path: Path) -> Any:
     observation = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
     action = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
     ppo = meta["ppo"]
+    use_sde = ppo.get("use_sde", False)
+    if not isinstance(use_sde, bool):
+        raise VFError(f"{weights_path.parent / 'config.json'}: ppo.use_sde must be true or false, got {use_sde!r}")
     policy = ActorCriticPolicy(observation, action, lambda _: 0.0, net_arch=list(ppo["net_arch"]),
-                               log_std_init=float(ppo.get("log_std_init", 0.0)))  # fmt: skip
+                               log_std_init=float(ppo.get("log_std_init", 0.0)), use_sde=use_sde)  # fmt: skip
     try:
         state = torch.load(weights_path, map_location="cpu", weights_only=True)
         policy.load_state_dict(state, strict=True)
@@ -475,9 +816,14 @@ class PPOOperator:
     Holds the :class:`HumanObserver` (delay, noise, sub-goal cycle) and the
     saved observation statistics, so nothing else is needed. ``directory``
     holds :data:`POLICY_FILES`; they are validated, and nothing is unpickled.
+    ``profile`` (an :class:`~baselines.profiles.OperatorProfile`): the
+    operator perceives as that user does (:func:`observation_for`: their
+    delay, perception noise and reach cycle), as in training; the arm is the
+    env's (``operator_profile=profile.arm``). Without it: the observation
+    configuration saved with the policy.
     """
 
-    def __init__(self, directory: str | os.PathLike[str], seed: int | None = 0) -> None:
+    def __init__(self, directory: str | os.PathLike[str], seed: int | None = 0, profile: Any = None) -> None:
         directory = Path(directory)
         if not directory.is_dir():
             raise VFError(f"{directory} is not a directory of a trained operator")
@@ -491,7 +837,8 @@ class PPOOperator:
         self._mean, self._std, self._clip, normalised = _read_normalization(directory / "normalization.npz")
         if not normalised:
             self._mean, self._std = np.zeros_like(self._mean), np.ones_like(self._std)
-        self._observation = HumanObservationConfig(**meta["observation"])
+        self.profile = profile
+        self._observation = observation_for(profile, HumanObservationConfig(**meta["observation"]))
         self._seed = seed
         self.reset()
 
@@ -529,6 +876,10 @@ def shipped_policy_dir(task: str) -> Path:
 
 
 # -------------------------------------------------------------------- CLI
+#: The objects of a ``--config`` file besides the PPO options, and the dataclass each fills.
+_CONFIG_SECTIONS = {"observation": HumanObservationConfig, "costs": MotorCosts, "human_loop": HumanLoop}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``vf-train``."""
     p = OneLineParser(prog="vf-train", description="Train a PPO operator (stable-baselines3) on one task.")
@@ -536,12 +887,19 @@ def main(argv: list[str] | None = None) -> int:
                    "with --import)")  # fmt: skip
     p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                    help="import MODULE first (it registers tasks or updaters of your own); repeatable")  # fmt: skip
-    p.add_argument("--updater", default="lqt", help="phase updater of the env (gn, lqt, vm, gc, ...)")
+    p.add_argument("--updater", default=DEFAULT_UPDATERS,
+                   help="phase updater of the envs (gn, lqt, vm, gc, ...), or a comma-separated list: env i runs the "
+                   f"(i mod k)-th (default {DEFAULT_UPDATERS}: the policy serves every updater it is compared on)")  # fmt: skip
     p.add_argument("--timesteps", type=int, required=True, help="total env steps (all envs)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: all cores)")
-    p.add_argument("--config", type=Path, default=None, help="JSON file overriding PPO_DEFAULTS and the observer")
+    p.add_argument("--n-envs", type=int, default=None, help=f"envs (default {DEFAULT_ENVS})")
+    p.add_argument("--vec-env", default="dummy", choices=VEC_ENVS,
+                   help="dummy: every env in this process, their actions from one batched forward pass (default; the "
+                   "fastest here, BENCHMARKS.md); subproc: one process per env")  # fmt: skip
+    p.add_argument("--config", type=Path, default=None,
+                   help="JSON file: PPO_DEFAULTS keys, and the objects observation (HumanObservationConfig), costs "
+                   "(MotorCosts, the reward's weights) and human_loop (HumanLoop, the users drawn per episode)")  # fmt: skip
     p.add_argument("--ship", action="store_true", help="copy the result into baselines/policies/<task>/")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
@@ -555,13 +913,15 @@ def main(argv: list[str] | None = None) -> int:
                 raise VFError(f"--import {module}: {exc}") from exc
         if args.task not in TASKS:
             raise VFError(f"--task: unknown {args.task!r}; registered: {', '.join(sorted(TASKS))}")
-        if args.updater not in available_updaters():
-            raise VFError(f"--updater: unknown {args.updater!r}; choose from {', '.join(available_updaters())}")
+        bad = [u for u in args.updater.split(",") if u.strip() not in available_updaters()]
+        if bad:
+            raise VFError(f"--updater: unknown {', '.join(map(repr, bad))}; choose from {', '.join(available_updaters())}")
         if args.timesteps < 1:
             raise VFError(f"--timesteps must be >= 1, got {args.timesteps}")
         if args.n_envs is not None and args.n_envs < 1:
             raise VFError(f"--n-envs must be >= 1, got {args.n_envs}")
-        config, observation = {}, None
+        config: dict[str, Any] = {}
+        sections: dict[str, Any] = {}
         if args.config is not None:
             if not args.config.is_file():
                 raise VFError(f"--config: no file {str(args.config)!r}")
@@ -571,15 +931,21 @@ def main(argv: list[str] | None = None) -> int:
                 raise VFError(f"--config: not JSON ({exc})") from exc
             if not isinstance(config, dict):
                 raise VFError("--config must hold a JSON object")
-            if "observation" in config:
-                obs_options = config.pop("observation")
-                if not isinstance(obs_options, dict):
-                    raise VFError(f"--config: observation must be an object, got {obs_options!r}")
-                observation = HumanObservationConfig(**obs_options)
+            for key, cls in _CONFIG_SECTIONS.items():
+                if key in config:
+                    options = config.pop(key)
+                    if not isinstance(options, dict):
+                        raise VFError(f"--config: {key} must be an object of {cls.__name__} fields, got {options!r}")
+                    try:
+                        sections[key] = cls(**options)
+                    except TypeError as exc:
+                        raise VFError(f"--config: {key}: {exc}") from exc
             ppo_config(config)  # checked before anything is built
         command = "vf-train " + " ".join(argv if argv is not None else sys.argv[1:])
         out = train(args.task, args.updater, args.timesteps, args.seed, args.out, n_envs=args.n_envs, config=config,
-                    observation=observation, progress_bar=not args.no_progress, command=command)  # fmt: skip
+                    observation=sections.get("observation"), costs=sections.get("costs"),
+                    loop=sections.get("human_loop"), progress_bar=not args.no_progress, vec_env=args.vec_env,
+                    command=command)  # fmt: skip
         if args.ship:
             dest = Path(__file__).resolve().parent / "policies" / args.task
             dest.mkdir(parents=True, exist_ok=True)

@@ -1,48 +1,96 @@
-"""Compare the shipped PPO operators with the scripted expert on the same env.
+"""How human-like are the shipped PPO operators? Their statistics over the scripted users', on users never trained on.
 
-Target following: mean tracking error ‖e‖ (the learned operator should be
-within 1.5x of the scripted expert). Center reaching: the fraction of 6 s
-windows (one reach cycle) in which the EE comes within 1 cm of the
-goal (the arc's centre).
+For each seed, runs ``vf-report --operator both`` (the same protocol,
+users and updaters for the scripted and the learned operators; a seed's
+users are ``sample_population(seed)``, which training never draws from,
+``baselines.ppo.HumanLoop``) and prints the ratios learned / scripted of
+``baselines.experiments.calibration.CALIBRATION_TARGETS``: tracking error,
+DSJ(ẍ) in both forms and mean ‖F‖ in target following, the reach rate in
+center reaching, with their target ranges. Re-running resumes the sweeps.
 
-    python scripts/eval_operators.py --updater lqt --episodes 3
+    python scripts/eval_operators.py                      # quick protocol, seed 0
+    python scripts/eval_operators.py --seeds 0,1,2 --record
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
-from baselines import load_operator
-from baselines.evaluation import evaluate_operator
-from baselines.profiles import OperatorProfile
-from vf_envs._io import atomic_write
+from baselines.experiments import cli
+from baselines.experiments.calibration import CALIBRATION_TARGETS
+from baselines.ppo import SHIPPED_POLICIES, shipped_policy_dir
+from vf_envs._io import atomic_write, json_safe
 
 
-def main(argv=None) -> int:
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds are comma-separated integers, got {text!r}") from None
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"give one or more seeds >= 0, got {text!r}")
+    return seeds
+
+
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--updater", default="lqt")
-    parser.add_argument("--episodes", type=int, default=3)
-    parser.add_argument("--out", type=Path, default=Path("reports/eval_operators.json"))
+    parser.add_argument("--seeds", type=_seeds, default=[0], help="report seeds, comma-separated (default 0)")
+    parser.add_argument("--protocol", default="quick", choices=("quick", "paper"))
+    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    parser.add_argument("--out", type=Path, default=Path("reports/eval_operators"))
+    parser.add_argument("--record", action="store_true",
+                        help="write the measured ratios into the shipped policies' config.json (calibration)")  # fmt: skip
+    parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error("--episodes must be >= 1")
-    seeds = tuple(range(args.episodes))
-    results = {}
-    for task in ("target_following", "center_reaching"):
-        for kind in ("ppo", "scripted"):
-            def make(seed, kind=kind, task=task):
-                return load_operator(task, kind=kind, seed=seed, profile=OperatorProfile.expert())
-            results[f"{task}/{kind}"] = r = evaluate_operator(task, make, updater=args.updater, seeds=seeds)
-            extra = f", centre visits {100 * r['visit_fraction']:.0f} % of cycles" if "visit_fraction" in r else ""
-            print(f"{task:17s} {kind:9s} ‖e‖ {r['mean_error_cm']:.2f} cm{extra}; failures {len(r['failures'])}")
-    ratio = results["target_following/ppo"]["mean_error_cm"] / results["target_following/scripted"]["mean_error_cm"]
-    print(f"target following: PPO / scripted expert error ratio {ratio:.2f} (required <= 1.5)")
-    with atomic_write(args.out) as fh:
-        json.dump({"updater": args.updater, "seeds": seeds, "results": results, "ratio": ratio}, fh, indent=1)
-    print(f"wrote {args.out}")
+    per_seed: dict[int, list[dict]] = {}
+    for seed in args.seeds:
+        out = args.out / f"seed_{seed}"
+        report_args = ["--operator", "both", "--protocol", args.protocol, "--seed", str(seed), "--out", str(out),
+                       "--no-figures"] + (["--workers", str(args.workers)] if args.workers else []) + (
+                       ["--no-progress"] if args.no_progress else [])  # fmt: skip
+        status = cli.main(report_args)
+        if status != 0:
+            print(f"eval_operators: vf-report {' '.join(report_args)} failed (status {status})", file=sys.stderr)
+            return status
+        per_seed[seed] = json.loads((out / "summary.json").read_text())["calibration"]
+    print(f"\nLearned / scripted, protocol {args.protocol}, seeds {','.join(map(str, args.seeds))}:")
+    print(f"{'statistic':28s} {'updater':7s} " + " ".join(f"{'seed ' + str(s):>8s}" for s in args.seeds)
+          + f" {'target':>11s}  within")  # fmt: skip
+    table = []
+    rows0 = per_seed[args.seeds[0]]
+    for row in rows0:
+        ratios = []
+        for seed in args.seeds:
+            match = [r for r in per_seed[seed] if r["statistic"] == row["statistic"] and r["updater"] == row["updater"]]
+            ratios.append(match[0]["ratio"] if match and match[0]["ratio"] is not None else math.nan)
+        within = sum(row["low"] <= r <= row["high"] for r in ratios if math.isfinite(r))
+        table.append({"task": row["task"], "statistic": row["statistic"], "label": row["label"],
+                      "updater": row["updater"], "ratios": ratios, "low": row["low"], "high": row["high"],
+                      "within": within, "seeds": len(ratios)})  # fmt: skip
+        print(f"{row['label']:28s} {row['updater'].upper():7s} " + " ".join(f"{r:8.2f}" for r in ratios)
+              + f" {row['low']:5.2f}-{row['high']:<5.2f}  {within}/{len(ratios)}")  # fmt: skip
+    held = sum(t["within"] for t in table)
+    total = sum(t["seeds"] for t in table)
+    print(f"{held} of {total} ratios within their targets")
+    result = {"protocol": args.protocol, "seeds": args.seeds, "targets": [t.__dict__ for t in CALIBRATION_TARGETS],
+              "table": table, "command": "python scripts/eval_operators.py " + " ".join(argv or sys.argv[1:])}  # fmt: skip
+    args.out.mkdir(parents=True, exist_ok=True)
+    with atomic_write(args.out / "calibration.json") as fh:
+        json.dump(json_safe(result), fh, indent=1, allow_nan=False)
+    print(f"wrote {args.out / 'calibration.json'}")
+    if args.record:
+        for task in SHIPPED_POLICIES:
+            path = shipped_policy_dir(task) / "config.json"
+            meta = json.loads(path.read_text())
+            meta["calibration"] = {**{k: result[k] for k in ("protocol", "seeds", "command")},
+                                   "table": [t for t in table if t["task"] == task]}  # fmt: skip
+            with atomic_write(path) as fh:
+                json.dump(json_safe(meta), fh, indent=2, allow_nan=False)
+            print(f"recorded the calibration in {path}")
     return 0
 
 

@@ -73,7 +73,8 @@ def test_work_is_bounded():
 @pytest.mark.parametrize(("config", "match"), [({"batch_size": -1}, "batch_size"), ({"n_steps": "abc"}, "n_steps"),
                                                ({"eval_freq": 0}, "eval_freq"), ({"gamma": float("nan")}, "gamma"),
                                                ({"n_epochs": True}, "n_epochs"), ({"net_arch": []}, "net_arch"),
-                                               ({"learning": 0.1}, "unknown")])  # fmt: skip
+                                               ({"learning": 0.1}, "unknown"), ({"use_sde": 1}, "use_sde"),
+                                               ({"sde_sample_freq": -2}, "sde_sample_freq")])  # fmt: skip
 def test_the_ppo_configuration_is_typed_and_range_checked(config, match):
     with pytest.raises(VFError, match=match):
         ppo_config(config)

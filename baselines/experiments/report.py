@@ -19,7 +19,10 @@ summary.json::
                                    "time_within_s": {"5mm", "10mm", "20mm"}, "reach_rate", "reaches",
                                    "phase_spread_near_centre_mm", "n_runs", "n_failed"}},
      "tasks": {task: {updater: {metric: {"mean", "std"}, "n_runs", "n_failed"}}},
-     "findings": [{"claim", "holds", "measured"}]}
+     "findings": [{"claim", "holds", "measured"}],
+     "operators": {kind: {"target_following", "center_reaching", "tasks", "findings"}},
+     "calibration": [{"task", "statistic", "label", "updater", "ppo", "scripted", "ratio",
+                      "low", "high", "within"}]}
 
 Units: cm, N, N/s, rad/s, s, mm. ``error_cm`` and ``holding_force_N`` pool
 every sample of every run (mean ± std over time and runs, as the paper's
@@ -37,7 +40,10 @@ within half its distance from the goal) that came within 1 cm;
 1 cm of the goal, pooled over runs. ``n_failed``: runs ended early by a
 physics failure (kept, up to the failure). ``tasks`` holds any registered
 task of one's own in the sweep (``vf-report --tasks``): every metric its
-``Task.metrics`` returned, mean ± std over runs.
+``Task.metrics`` returned, mean ± std over runs. ``operators`` has one
+summary per operator kind of the sweep (the top level is the first, scripted
+if present); ``calibration`` (only with both kinds) the learned / scripted
+ratios of :mod:`baselines.experiments.calibration`.
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from baselines._common import package_versions
+from baselines.experiments.calibration import calibration, calibration_lines
 from baselines.experiments.protocol import PAPER_TASKS
 from baselines.experiments.runner import NEAR_EDS, NEAR_RADII_MM, REACHED, load_log, report_settings
 from vf_envs._io import atomic_write, json_safe
@@ -572,6 +579,8 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
     summary["operator"] = kinds[0]
     summary["operators"] = {k: {key: s[key] for key in ("target_following", "center_reaching", "tasks", "findings")}
                             for k, s in summaries.items()}  # fmt: skip
+    if len(kinds) > 1:
+        summary["calibration"] = calibration(summary["operators"])
     with atomic_write(out / "summary.json") as fh:
         json.dump(json_safe(summary), fh, indent=2, allow_nan=False)
     figure_names = []
@@ -592,6 +601,7 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
     lines += _settings_lines(settings)
     if len(kinds) > 1:
         lines += _side_by_side(summaries)
+        lines += calibration_lines(summary.get("calibration", []))
     for k in kinds:
         lines += _sections(summaries[k], by_kind[k], k)
     failures = [r for r in rows if r.get("failure")]

@@ -62,7 +62,7 @@ def _make_operator(spec: RunSpec, env: gym.Env, profile: Any) -> Any:
     if spec.operator == "ppo":
         from baselines import load_operator
 
-        return load_operator(spec.task, kind="ppo", seed=spec.seed + 1)
+        return load_operator(spec.task, kind="ppo", seed=spec.seed + 1, profile=profile)
     raise VFError(f"unknown operator kind {spec.operator!r}; use 'scripted' or 'ppo'")
 
 

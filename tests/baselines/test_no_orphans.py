@@ -53,7 +53,7 @@ def test_kill_9_of_vf_report_leaves_no_worker_alive_after_5_s(tmp_path):
 
 def test_kill_9_of_vf_train_leaves_no_subprocess_env_alive_after_5_s(tmp_path):
     _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.ppo", "--task", "target_following", "--updater", "gc",
-                              "--timesteps", "1000000", "--n-envs", "2", "--out", str(tmp_path / "out"),
+                              "--timesteps", "1000000", "--n-envs", "2", "--vec-env", "subproc", "--out", str(tmp_path / "out"),
                               "--no-progress"])  # fmt: skip
 
 

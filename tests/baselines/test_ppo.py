@@ -19,6 +19,7 @@ from baselines.ppo import (  # noqa: E402
     HumanObservationConfig,
     HumanObserver,
     PPOOperator,
+    observation_for,
     shipped_policy_dir,
     train,
 )
@@ -66,13 +67,34 @@ def test_save_then_load_gives_identical_deterministic_actions(tiny_run):
         obs, *_ = env.step(act_a)
 
 
+def test_a_loaded_operator_perceives_as_the_user_it_is_given(tiny_run):
+    from baselines.profiles import OperatorProfile
+
+    _, out = tiny_run
+    profile = OperatorProfile.novice().non_dominant()
+    op = PPOOperator(out, profile=profile)
+    assert op._observation == observation_for(profile)
+    assert op._observation.delay == profile.delay
+    assert op._observation.subgoal_period == pytest.approx(profile.reach_duration + profile.hold_duration)
+    default = PPOOperator(out)
+    assert default._observation == HumanObservationConfig(**default.meta["observation"])
+    assert default.meta["human_loop"]["population"] and default.meta["costs"]["jerk_weight"] > 0
+    assert set(default.meta["timing"]) >= {"rollout_env_steps_per_s", "policy_forward_steps_per_s", "update_steps_per_s"}
+
+
 @pytest.mark.parametrize("task", TASKS)
 def test_shipped_policy_completes_an_episode(task):
     if not (shipped_policy_dir(task) / "policy.pt").is_file():
         pytest.fail(f"no shipped policy for {task} in {shipped_policy_dir(task)}")
-    op = load_operator(task, kind="ppo")
+    from baselines.profiles import sample_population
+
+    profile = sample_population(0)[2].profile("non_dominant")  # a user of the reports, never met in training
+    op = load_operator(task, kind="ppo", profile=profile)
+    meta = op.meta
+    assert meta["policy"]["format"] == 2 and meta["human_loop"]["population"]
+    assert set(meta["updater"].split(",")) == {"lqt", "gn", "vm", "gc"}
     env_id = "vf_envs/CenterReaching-v0" if task == "center_reaching" else "vf_envs/TargetFollowing-v0"
-    env = gym.make(env_id, updater="lqt")
+    env = gym.make(env_id, updater="lqt", operator_profile=profile.arm)
     obs, _ = env.reset(seed=0)
     steps = 0
     while True:
@@ -129,7 +151,9 @@ def test_loading_never_unpickles(tmp_path):
     "edit",
     [lambda m: m.pop("policy"), lambda m: m.update(task="juggling"), lambda m: m["ppo"].update(net_arch=[64, -1]),
      lambda m: m["ppo"].update(net_arch=[32, 32]), lambda m: m.update(agent_dt=0), lambda m: m["observation"].update(delay="x"),
-     lambda m: m.update(max_force=float("nan"))],  # fmt: skip
+     lambda m: m.update(max_force=float("nan")), lambda m: m.pop("costs"), lambda m: m["costs"].update(jerk_scale=0),
+     lambda m: m["human_loop"].update(population="yes"), lambda m: m["ppo"].update(use_sde="no"),
+     lambda m: m["policy"].update(format=1)],  # fmt: skip
 )
 def test_a_damaged_configuration_is_one_clear_error(tmp_path, edit):
     bad = tmp_path / "op"
@@ -159,6 +183,8 @@ def test_a_users_directory_loads_and_acts_like_the_shipped_one(tmp_path):
     [["--task", "juggling", "--timesteps", "10"], ["--task", "target_following", "--timesteps", "0"],
      ["--task", "target_following", "--timesteps", "10", "--n-envs", "0"],
      ["--task", "target_following", "--timesteps", "10", "--updater", "newton"],
+     ["--task", "target_following", "--timesteps", "10", "--updater", "lqt,newton"],
+     ["--task", "target_following", "--timesteps", "10", "--vec-env", "threads"],
      ["--task", "target_following", "--timesteps", "10", "--config", "/no/such.json"],
      ["--timesteps", "10"]],  # fmt: skip
 )

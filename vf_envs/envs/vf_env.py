@@ -136,7 +136,10 @@ class VirtualFixtureEnv(gym.Env):
     Per agent step: ``-tracking_weight · ‖e‖ [m]`` (EE to target or goal),
     ``-effort_weight · (‖F_h‖/max_force)²`` and ``-force_rate_weight ·
     mean‖dF_h/dt‖ / max_force_rate``; each term is in ``info``. A failure
-    adds ``-failure_penalty``.
+    adds ``-failure_penalty``. ``info["hand_intent"]``: where the hand meant
+    to be during the step (task frame, m; the EE position at the step's start
+    plus the action times ``hand_reach``; at reset, the EE position; in
+    "force" mode it stays there).
 
     ## Starting State
 
@@ -340,6 +343,21 @@ class VirtualFixtureEnv(gym.Env):
             return arm
         raise VFError("operator_profile must be an ArmImpedance, a mapping of its fields, or have an 'arm' attribute")
 
+    def set_operator_profile(self, profile: Any) -> None:
+        """Give the operator another arm from the next episode on (domain randomisation over users).
+
+        ``profile``: as ``operator_profile`` (an ArmImpedance, a mapping of its
+        fields, or an object with an ``arm`` attribute). The hand's
+        impedance, mass on the handle, tremor, noises and force-rate limit
+        change; the force limit and the action mode stay. Call it between
+        episodes: the next ``reset()`` starts with the new arm, and ``step()``
+        before that reset raises.
+        """
+        arm = self._make_arm(profile)
+        self._hand = HumanHand(arm, self.physics_dt, max_force=self.max_force, mode=self.action_mode)
+        self._setup_loop()
+        self.__dict__.pop("_phase", None)  # the running episode had the old arm: a reset is due
+
     # ---------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if options:  # nothing about an episode's start is an option: refuse rather than ignore
@@ -368,6 +386,7 @@ class VirtualFixtureEnv(gym.Env):
         self._chunks: list[dict[str, np.ndarray]] = []
         self._failure: str | None = None
         self._x_last = x0
+        self._intent = x0 - self.origin  # the relaxed hand, where it holds the handle
         self._observe(x0, np.zeros(3))
         return self._obs.copy(), self._info(0.0, {})
 
@@ -380,6 +399,8 @@ class VirtualFixtureEnv(gym.Env):
         sim = self.sim
         x_start = self._x_last  # the EE position measured at the last tick
         command = x_start + a * self.hand_reach if self.action_mode == "hand" else a * self.max_force
+        if self.action_mode == "hand":
+            self._intent = command - self.origin
         n = self._n_agent
         hand_noise = self._hand_noise(n)
         ft_noise = self._ft_noise(-(-n // self._n_control))
@@ -557,6 +578,7 @@ class VirtualFixtureEnv(gym.Env):
             "tracking_error": error,
             "force": self._force.copy(),
             "hand_force": self._hand.force.copy(),
+            "hand_intent": self._intent.copy(),
             "time": self.sim.time,
             "is_success": self.task.is_success(
                 self._error_sum / self._error_count if self._error_count else math.nan, self._error_min
