@@ -114,9 +114,9 @@ PPO_DEFAULTS: dict[str, Any] = {
 }
 
 #: Envs of a training by default, and how they may run (stable-baselines3's DummyVecEnv or SubprocVecEnv).
-#: In one process 8 envs gave 1620 env steps/s against 734 for 2 subprocesses (scripts/bench_training.py,
-#: BENCHMARKS.md): a step's inter-process round trip costs about as much as the step, and one batched
-#: forward pass serves all 8.
+#: In one process 4 envs gave 1272 env steps/s against 1018 in 4 subprocesses, and 8 envs 1620
+#: (scripts/bench_training.py with n_steps 1024, BENCHMARKS.md): a step's inter-process round trip costs
+#: about as much as the step, and one batched forward pass serves all 8.
 DEFAULT_ENVS = 8
 #: The updaters a policy trains with by default: the four it is compared on.
 DEFAULT_UPDATERS = "lqt,gn,vm,gc"
@@ -215,6 +215,10 @@ def observation_for(profile: Any, base: HumanObservationConfig | None = None) ->
     """
     if profile is None:
         return base or HumanObservationConfig()
+    from baselines.profiles import OperatorProfile
+
+    if not isinstance(profile, OperatorProfile):
+        raise VFError(f"profile must be an OperatorProfile (baselines.profiles), got {type(profile).__name__}")
     return HumanObservationConfig(delay=float(profile.delay), position_noise=float(profile.perception_noise),
                                   subgoal_period=float(profile.reach_duration + profile.hold_duration))  # fmt: skip
 
@@ -241,8 +245,8 @@ class MotorCosts:
     jerk, ‖j‖² / jerk_scale²; the logarithm bounds what a single jerky step
     costs (a policy whose steps all cost much more than a failure learns to
     fail: with the plain square, the exploration noise of an untrained policy
-    cost 4-40 per step, and the policies drove the arm into a physics
-    failure within 0.5 s to stop paying; docs/design.md §5.2). The
+    cost about 40 per step, and the policies drove the arm into a physics
+    failure within about 1 s to stop paying; docs/design.md §5.2). The
     trajectory starts at rest at the first EE position, so a jump of the
     intent at the start is paid for.
 
@@ -266,7 +270,7 @@ class MotorCosts:
             It must outweigh the discounted cost of going on, Σ γᵏ c = c / (1 - γ) (50 c at
             γ = 0.98), or a policy whose steps cost c learns to end its episodes: with the
             env's default of 10, policies that paid 15 per step for jerk drove the arm into a
-            physics failure within 0.5 s.
+            physics failure within about 1 s.
     """
 
     tracking_weight: float = 3.0
@@ -370,6 +374,10 @@ class HumanObserver:
         self._seed = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         self.reset(config)
 
+    def reseed(self, seed: int | np.random.SeedSequence | None) -> None:
+        """Restart the noise streams from ``seed`` (the next :meth:`reset` draws the first of them)."""
+        self._seed = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+
     def reset(self, config: HumanObservationConfig | None = None) -> None:
         """Start a new episode (a fresh noise stream from the seed sequence), perceiving as ``config`` says."""
         if config is not None:
@@ -421,6 +429,7 @@ class HumanTrainingWrapper(gym.Wrapper):
         super().__init__(env)
         base = env.unwrapped
         self.base_config, self.costs, self.loop = config, costs or default_costs(task), loop or HumanLoop()
+        self._seed = seed
         self._rng = np.random.default_rng(seed)
         self.observer = HumanObserver(task, config, base.agent_dt, base.max_force, seed)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
@@ -431,11 +440,20 @@ class HumanTrainingWrapper(gym.Wrapper):
 
     def set_jerk_factor(self, factor: float) -> None:
         """Scale the smoothness term by ``factor`` in [0, 1] (the training's warm-up, :class:`MotorCosts`)."""
-        if not 0.0 <= factor <= 1.0:
-            raise VFError(f"the jerk factor must lie in [0, 1], got {factor!r}")
+        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not 0.0 <= factor <= 1.0:
+            raise VFError(f"the jerk factor must be a number in [0, 1], got {factor!r}")
         self.jerk_factor = float(factor)
 
-    def reset(self, **kwargs):  # noqa: D102
+    def restart_users(self) -> None:
+        """Draw the same users again from now on (the generator back at its seed): evaluations see the same users."""
+        self._rng = np.random.default_rng(self._seed)
+
+    def reset(self, *, seed: int | None = None, **kwargs):  # noqa: D102
+        if seed is not None:  # Gymnasium's contract: a seeded reset restarts every generator, the users' too
+            self._seed = seed
+            self._rng = np.random.default_rng(seed)
+            self.observer.reseed(seed)
+        kwargs["seed"] = seed
         self.profile = self.loop.draw(self._rng)
         if self.profile is not None:
             self.env.unwrapped.set_operator_profile(self.profile.arm)
@@ -504,8 +522,13 @@ def _updater_list(updater: str | Sequence[str]) -> list[str]:
     return names
 
 
-def _warmup_callback(costs: MotorCosts, timesteps: int) -> Any:
-    """A callback that raises the smoothness weight from 0 to its value over ``costs.jerk_warmup`` of the training."""
+def _warmup_callback(costs: MotorCosts, timesteps: int, eval_env: Any = None) -> Any:
+    """A callback that raises the smoothness weight from 0 to its value over ``costs.jerk_warmup`` of the training.
+
+    At each rollout's start it sets the factor in the training envs and in ``eval_env``, and sends
+    ``eval_env`` back to its first users, so that every evaluation scores the same users with the reward
+    the training has at that point.
+    """
     from stable_baselines3.common.callbacks import BaseCallback
 
     span = costs.jerk_warmup * timesteps
@@ -514,6 +537,9 @@ def _warmup_callback(costs: MotorCosts, timesteps: int) -> Any:
         def _on_rollout_start(self) -> None:
             factor = 1.0 if span <= 0 else min(1.0, self.num_timesteps / span)
             self.training_env.env_method("set_jerk_factor", factor)
+            if eval_env is not None:
+                eval_env.env_method("set_jerk_factor", factor)
+                eval_env.env_method("restart_users")
             self.logger.record("train/jerk_factor", factor)
 
         def _on_step(self) -> bool:
@@ -592,9 +618,12 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
 
     make_task(task)  # raises for an unknown name, listing the registered ones
     updaters = _updater_list(updater)
+    for name, value in (("timesteps", timesteps), ("n_envs", DEFAULT_ENVS if n_envs is None else n_envs)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise VFError(f"{name} must be an integer >= 1, got {value!r}")
     cfg = ppo_config(config)
     observation, costs, loop = observation or HumanObservationConfig(), costs or default_costs(task), loop or HumanLoop()
-    n_envs = n_envs or DEFAULT_ENVS
+    n_envs = DEFAULT_ENVS if n_envs is None else int(n_envs)
     if vec_env not in VEC_ENVS:
         raise VFError(f"vec_env must be one of {', '.join(VEC_ENVS)}, got {vec_env!r}")
     if cfg["batch_size"] > cfg["n_steps"] * n_envs:
@@ -624,7 +653,7 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
                                  save_vecnormalize=True)  # fmt: skip
     timing_cb, times = _timing_callbacks(model)
     start = time.perf_counter()
-    callbacks = [timing_cb, _warmup_callback(costs, int(timesteps)), eval_cb, ckpt_cb]
+    callbacks = [timing_cb, _warmup_callback(costs, int(timesteps), eval_env), eval_cb, ckpt_cb]
     model.learn(total_timesteps=int(timesteps), callback=callbacks, progress_bar=progress_bar)
     wall = time.perf_counter() - start
     with atomic_write(out / "model.zip", "wb") as fh:  # stable-baselines3's format, for resuming training
@@ -635,12 +664,13 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
     env_s = max(times["rollout_s"] - times["forward_s"], 1e-9)  # rollouts: env steps (and evaluations), forwards
     meta = {
         "task": task, "updater": ",".join(updaters), "timesteps": int(timesteps), "seed": seed, "n_envs": n_envs,
-        "vec_env": venv_cls.__name__, "ppo": cfg, "observation": asdict(observation), "costs": asdict(costs),
+        "vec_env": venv_cls.__name__, "env_updaters": [updaters[i % len(updaters)] for i in range(n_envs)],
+        "ppo": cfg, "observation": asdict(observation), "costs": asdict(costs),
         "human_loop": asdict(loop), "agent_dt": base.agent_dt, "max_force": base.max_force,
         "wall_s": round(wall, 1), "env_steps_per_s": round(steps / wall, 1), "num_timesteps": steps,
         "timing": {
-            "rollout_s": round(times["rollout_s"], 1), "policy_forward_s": round(times["forward_s"], 1),
-            "update_s": round(times["update_s"], 1),
+            "rollout_s": round(times["rollout_s"], 3), "policy_forward_s": round(times["forward_s"], 3),
+            "update_s": round(times["update_s"], 3),
             "rollout_env_steps_per_s": round(steps / env_s, 1),
             "policy_forward_steps_per_s": round(steps / max(times["forward_s"], 1e-9), 1),
             "update_steps_per_s": round(steps / max(times["update_s"], 1e-9), 1),
@@ -671,10 +701,13 @@ def _learning_curve(out: Path) -> None:
 
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(6, 5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     files = sorted((out / "monitor").glob("*monitor.csv"))
+    meta_path = out / "config.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else None
+    limit = round(meta["ppo"]["episode_seconds"] / meta["agent_dt"]) if meta else None  # the training episodes' limit
     steps, per_step, early = [], [], []
     for path in files:  # each env's episodes, placed at (its own steps) x (number of envs)
         rows = [line.split(",")[:2] for line in path.read_text().splitlines()[2:]]
-        longest = max((int(length) for _, length in rows), default=0)
+        longest = limit or max((int(length) for _, length in rows), default=0)
         total = 0
         for r, length in rows:
             total += int(length)
@@ -696,9 +729,7 @@ def _learning_curve(out: Path) -> None:
     bx.set_title("(b) training episodes ended by a failure", fontsize=9, loc="left")
     bx.set_ylabel("%")
     bx.set_xlabel("env steps (all envs)")
-    meta_path = out / "config.json"
-    if meta_path.exists():
-        meta = json.loads(meta_path.read_text())
+    if meta:
         fig.suptitle(f"PPO, {meta['task']} with {meta['updater'].upper().replace(',', ', ')}, "
                      f"{meta['wall_s'] / 60:.1f} min", fontsize=10)  # fmt: skip
     if per_step or evals.exists():

@@ -41,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--variants", type=_variants, default=_variants("dummy:1,subproc:2,dummy:2,subproc:4"),
                         help="comma-separated vec-env layouts, subproc:N or dummy:N (default dummy:1,subproc:2,"
                         "dummy:2,subproc:4)")  # fmt: skip
-    parser.add_argument("--config", type=Path, default=None, help="JSON of PPO options (as vf-train --config)")
+    parser.add_argument("--config", type=Path, default=None, help="JSON of PPO options (the PPO keys of vf-train "
+                        "--config; the motor costs do not change the time)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=Path("reports/bench_training.json"))
     args = parser.parse_args(argv)
     if args.steps < 1000:

@@ -46,26 +46,31 @@ def main(argv: list[str] | None = None) -> int:
                         help="write the measured ratios into the shipped policies' config.json (calibration)")  # fmt: skip
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
     per_seed: dict[int, list[dict]] = {}
     for seed in args.seeds:
         out = args.out / f"seed_{seed}"
         report_args = ["--operator", "both", "--protocol", args.protocol, "--seed", str(seed), "--out", str(out),
-                       "--no-figures"] + (["--workers", str(args.workers)] if args.workers else []) + (
+                       "--no-figures"] + (["--workers", str(args.workers)] if args.workers is not None else []) + (
                        ["--no-progress"] if args.no_progress else [])  # fmt: skip
         status = cli.main(report_args)
         if status != 0:
             print(f"eval_operators: vf-report {' '.join(report_args)} failed (status {status})", file=sys.stderr)
             return status
-        per_seed[seed] = json.loads((out / "summary.json").read_text())["calibration"]
+        per_seed[seed] = json.loads((out / "summary.json").read_text()).get("calibration", [])
     print(f"\nLearned / scripted, protocol {args.protocol}, seeds {','.join(map(str, args.seeds))}:")
     print(f"{'statistic':28s} {'updater':7s} " + " ".join(f"{'seed ' + str(s):>8s}" for s in args.seeds)
           + f" {'target':>11s}  within")  # fmt: skip
     table = []
-    rows0 = per_seed[args.seeds[0]]
-    for row in rows0:
+    rows: dict[tuple[str, str, str], dict] = {}  # every (task, statistic, updater) of any seed, in first-seen order
+    for seed in args.seeds:
+        for r in per_seed[seed]:
+            rows.setdefault((r["task"], r["statistic"], r["updater"]), r)
+    for key, row in rows.items():
         ratios = []
         for seed in args.seeds:
-            match = [r for r in per_seed[seed] if r["statistic"] == row["statistic"] and r["updater"] == row["updater"]]
+            match = [r for r in per_seed[seed] if (r["task"], r["statistic"], r["updater"]) == key]
             ratios.append(match[0]["ratio"] if match and match[0]["ratio"] is not None else math.nan)
         within = sum(row["low"] <= r <= row["high"] for r in ratios if math.isfinite(r))
         table.append({"task": row["task"], "statistic": row["statistic"], "label": row["label"],

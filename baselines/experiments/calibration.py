@@ -40,7 +40,7 @@ class CalibrationTarget:
         entry = summary.get(self.task, {}).get(updater, {}).get(self.key)
         if isinstance(entry, dict):
             entry = entry.get("mean")
-        return float(entry) if isinstance(entry, (int, float)) and entry is not None else math.nan
+        return float(entry) if isinstance(entry, (int, float)) and not isinstance(entry, bool) else math.nan
 
 
 #: The issue's targets: ‖e‖, DSJ(ẍ) in both forms and mean ‖F‖ in target following; the reach rate in center reaching.
@@ -57,7 +57,8 @@ def calibration(operators: dict[str, dict[str, Any]], learned: str = "ppo", refe
     """One row per target and updater: the two values, their ratio and whether it is within the target's range.
 
     ``operators``: a report summary's ``"operators"`` (one summary per operator kind). Updaters that only one
-    kind ran are left out; a ratio that cannot be formed (a zero or missing value) is NaN and not within.
+    kind ran are left out; a ratio that cannot be formed (a missing value, or zero for the scripted users
+    alone) is NaN and not within; both zero is a ratio of 1.
     """
     if learned not in operators or reference not in operators:
         return []
@@ -66,7 +67,10 @@ def calibration(operators: dict[str, dict[str, Any]], learned: str = "ppo", refe
         ours, theirs = operators[learned].get(target.task, {}), operators[reference].get(target.task, {})
         for updater in (u for u in theirs if u in ours):
             a, b = target.value(operators[learned], updater), target.value(operators[reference], updater)
-            ratio = a / b if math.isfinite(a) and math.isfinite(b) and b != 0 else math.nan
+            if not (math.isfinite(a) and math.isfinite(b)) or (b == 0 and a != 0):
+                ratio = math.nan
+            else:
+                ratio = 1.0 if a == b == 0 else a / b  # both zero (no reach either way): they agree
             rows.append({"task": target.task, "statistic": target.key, "label": target.label, "updater": updater,
                          learned: a, reference: b, "ratio": ratio, "low": target.low, "high": target.high,
                          "within": bool(math.isfinite(ratio) and target.low <= ratio <= target.high)})  # fmt: skip

@@ -148,6 +148,42 @@ def test_the_jerk_warm_up_scales_the_smoothness_term():
         env.env.set_jerk_factor(1.5)
 
 
+def test_the_warm_up_sets_the_factor_in_the_training_and_evaluation_envs_and_restarts_the_evaluation_users():
+    from baselines.ppo import _warmup_callback
+
+    class Envs:
+        def __init__(self):
+            self.calls = []
+
+        def env_method(self, name, *args):
+            self.calls.append((name, *args))
+
+    train_envs, eval_envs = Envs(), Envs()
+    model = type("Model", (), {"get_env": lambda self: train_envs, "logger": type("Log", (), {"record": lambda *a: None})()})()
+    cb = _warmup_callback(MotorCosts(jerk_warmup=0.5), 1000, eval_envs)
+    cb.model = model
+    for steps in (0, 250, 500, 900):
+        cb.num_timesteps = steps
+        cb._on_rollout_start()
+    assert train_envs.calls == [("set_jerk_factor", f) for f in (0.0, 0.5, 1.0, 1.0)]
+    assert eval_envs.calls[:2] == [("set_jerk_factor", 0.0), ("restart_users",)]
+    assert [c for c in eval_envs.calls if c[0] == "set_jerk_factor"] == train_envs.calls
+    no_warmup = _warmup_callback(MotorCosts(jerk_warmup=0.0), 1000)
+    no_warmup.model, no_warmup.num_timesteps = model, 0
+    no_warmup._on_rollout_start()
+    assert train_envs.calls[-1] == ("set_jerk_factor", 1.0)
+
+
+def test_restart_users_replays_the_evaluation_users():
+    env = make_training_env("target_following", "gc", 3, HumanObservationConfig(), 0.2)
+    wrapper = env.env
+    arms = []
+    for _ in range(2):
+        wrapper.restart_users()
+        arms.append([(env.reset(), env.unwrapped.arm)[1] for _ in range(3)])
+    assert arms[0] == arms[1] and len(set(arms[0])) == 3
+
+
 def test_center_reaching_measures_the_tracking_term_to_the_sub_goal():
     costs = MotorCosts(tracking_weight=5.0)
     env = make_training_env("center_reaching", "gc", 0, HumanObservationConfig(subgoal_period=0.2), 2.0,
@@ -182,12 +218,31 @@ def test_each_episode_draws_a_user_from_a_seeded_generator():
         assert 0.15 <= seen.delay <= 0.25 + 0.03  # the population's delays (the non-dominant hand adds 30 ms)
 
 
-def test_training_users_are_not_the_reports_users():
-    report_users = {u.dominant for seed in range(5) for u in sample_population(seed)}
+def test_training_users_come_from_population_seeds_the_reports_never_use(monkeypatch):
+    import baselines.profiles as profiles
+
+    seeds = []
+    real = profiles.sample_population
+    monkeypatch.setattr(profiles, "sample_population", lambda seed, *a, **k: seeds.append(seed) or real(seed, *a, **k))
     loop, rng = HumanLoop(), np.random.default_rng(0)
-    drawn = [loop.draw(rng) for _ in range(30)]
-    assert not {p for p in drawn if p in report_users}
+    drawn = [loop.draw(rng) for _ in range(200)]
+    assert len(seeds) == 200 and min(seeds) >= loop.population_seed == 1_000_000
+    assert max(seeds) < loop.population_seed + loop.population_size
+    assert {p.hand for p in drawn} == {"right", "left"}  # both hands of the users are drawn
     assert HumanLoop(population=False).draw(rng) is None
+
+
+def test_a_seeded_reset_draws_the_same_user_again():
+    env = make_training_env("target_following", "gc", 0, HumanObservationConfig(), 0.2)
+    env.reset(seed=7)
+    first = (env.unwrapped.arm, env.env.observer.config)
+    obs_a = [env.step(np.full(3, 0.1, dtype=np.float32))[0] for _ in range(3)]
+    env.reset()
+    assert env.unwrapped.arm != first[0]
+    env.reset(seed=7)
+    assert (env.unwrapped.arm, env.env.observer.config) == first
+    obs_b = [env.step(np.full(3, 0.1, dtype=np.float32))[0] for _ in range(3)]
+    np.testing.assert_array_equal(obs_a, obs_b)  # the perception noise restarts too
 
 
 @pytest.mark.parametrize("bad", [{"population_seed": -1}, {"population_size": 0}, {"population": 1},
@@ -197,15 +252,16 @@ def test_human_loop_refuses_bad_values(bad):
         HumanLoop(**bad)
 
 
-def test_set_operator_profile_gives_the_same_episode_as_an_env_made_with_that_arm():
+@pytest.mark.parametrize("updater", ["gn", "lqt"])  # a compiled kernel, and the LQT's Python update
+def test_set_operator_profile_gives_the_same_episode_as_an_env_made_with_that_arm(updater):
     arm = sample_population(3)[2].dominant.arm
-    a = gym.make("vf_envs/TargetFollowing-v0", updater="gn")
+    a = gym.make("vf_envs/TargetFollowing-v0", updater=updater)
     a.reset(seed=0)
     a.step(np.full(3, 0.2, dtype=np.float32))
     a.unwrapped.set_operator_profile(arm)
     with pytest.raises(VFError, match="reset"):
         a.step(np.zeros(3, dtype=np.float32))  # the episode with the old arm is over
-    b = gym.make("vf_envs/TargetFollowing-v0", updater="gn", operator_profile=arm)
+    b = gym.make("vf_envs/TargetFollowing-v0", updater=updater, operator_profile=arm)
     oa, _ = a.reset(seed=5)
     ob, _ = b.reset(seed=5)
     rng = np.random.default_rng(0)
@@ -250,3 +306,7 @@ def test_calibration_ratios_and_their_verdicts():
     assert calibration({"scripted": ops["scripted"]}) == []
     zero = calibration({"scripted": _summary(2.0, 1e11, 0.0, 0.5), "ppo": _summary(1.0, 1e11, 1.0, 0.5)})
     assert all(math.isnan(r["ratio"]) and not r["within"] for r in zero if r["statistic"] == "force_N")
+    both = calibration({"scripted": _summary(2.0, 1e11, 1.0, 0.0), "ppo": _summary(1.0, 1e11, 1.0, 0.0)})
+    assert all(r["ratio"] == 1.0 and r["within"] for r in both if r["statistic"] == "reach_rate")  # they agree
+    missing = calibration({"scripted": _summary(None, True, 1.0, 0.5), "ppo": _summary(1.0, 1e11, 1.0, 0.5)})
+    assert all(math.isnan(r["ratio"]) and not r["within"] for r in missing if r["statistic"] in ("error_cm", "dsj_x"))

@@ -32,7 +32,7 @@ TINY = {"n_steps": 128, "batch_size": 64, "n_epochs": 1, "eval_freq": 10**9, "ep
 @pytest.fixture(scope="module", params=TASKS)
 def tiny_run(request, tmp_path_factory):
     out = tmp_path_factory.mktemp(request.param)
-    train(request.param, "lqt", 256, 0, out, n_envs=1, config=TINY, progress_bar=False, vec_env="dummy")
+    train(request.param, "lqt,gc", 256, 0, out, n_envs=3, config=TINY, progress_bar=False, vec_env="dummy")
     return request.param, out
 
 
@@ -80,6 +80,22 @@ def test_a_loaded_operator_perceives_as_the_user_it_is_given(tiny_run):
     assert default._observation == HumanObservationConfig(**default.meta["observation"])
     assert default.meta["human_loop"]["population"] and default.meta["costs"]["jerk_weight"] > 0
     assert set(default.meta["timing"]) >= {"rollout_env_steps_per_s", "policy_forward_steps_per_s", "update_steps_per_s"}
+    assert default.meta["env_updaters"] == ["lqt", "gc", "lqt"]  # env i runs updater i mod k
+    t = default.meta["timing"]
+    assert t["rollout_s"] + t["update_s"] == pytest.approx(default.meta["wall_s"], rel=0.05, abs=0.5)
+    assert 0 < t["policy_forward_s"] < t["rollout_s"]
+
+
+def test_train_refuses_bad_sizes(tmp_path):
+    for kwargs in ({"n_envs": 0}, {"n_envs": -2}, {"n_envs": 1.5}):
+        with pytest.raises(VFError, match="n_envs"):
+            train("target_following", "gc", 256, 0, tmp_path / "x", config=TINY, progress_bar=False, **kwargs)
+    with pytest.raises(VFError, match="timesteps"):
+        train("target_following", "gc", 0, 0, tmp_path / "x", config=TINY, progress_bar=False)
+    with pytest.raises(VFError, match="updater"):
+        train("target_following", "gc,newton", 256, 0, tmp_path / "x", config=TINY, progress_bar=False)
+    with pytest.raises(VFError, match="OperatorProfile"):
+        observation_for("expert")
 
 
 @pytest.mark.parametrize("task", TASKS)
