@@ -59,6 +59,9 @@ def main(argv=None) -> int:
                 obs, _, terminated, truncated, info = env.step(operator.predict(obs)[0])
                 if terminated or truncated:
                     break
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make the video unreadable to others
         os.replace(tmp, args.out)
     finally:
         if os.path.exists(tmp):

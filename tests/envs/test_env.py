@@ -1,5 +1,6 @@
 """The registered environments: API conformance, determinism, pickling, vector envs, rendering."""
 
+import os
 import pickle
 import warnings
 
@@ -181,6 +182,42 @@ def test_render_arrays(mode):
         assert blue.sum() > 50  # the curve (drawn at render time) is in the picture
     else:
         assert img.shape == (120, 160) and np.isfinite(img).all() and img.std() > 0
+
+
+def test_record_video_writes_a_readable_mp4(tmp_path):
+    """Gymnasium's RecordVideo (moviepy, the [video] extra) on a registered env; the file is readable by others."""
+    if not _gl_available():
+        pytest.skip("no OpenGL context (install libegl1 libegl-mesa0 libgl1-mesa-dri and set MUJOCO_GL=egl)")
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make("vf_envs/TargetFollowing-v0", updater="gc", render_mode="rgb_array", width=160, height=120)
+    env = RecordVideo(env, str(tmp_path / "video"), episode_trigger=lambda _: True, disable_logger=True)
+    env.reset(seed=0)
+    for _ in range(25):
+        env.step(np.zeros(3, dtype=np.float32))
+    env.close()
+    files = list((tmp_path / "video").glob("*.mp4"))
+    assert len(files) == 1 and files[0].stat().st_size > 1000
+    assert files[0].stat().st_mode & 0o044 == 0o044  # group and others may read it
+
+
+def test_record_video_script_writes_with_the_usual_permissions(tmp_path):
+    if not _gl_available():
+        pytest.skip("no OpenGL context (install libegl1 libegl-mesa0 libgl1-mesa-dri and set MUJOCO_GL=egl)")
+    pytest.importorskip("imageio_ffmpeg")
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path / "v.mp4"
+    script = Path(__file__).resolve().parents[2] / "scripts" / "record_video.py"
+    proc = subprocess.run([sys.executable, str(script), "--seconds", "0.5", "--width", "160", "--height", "120",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
 
 
 @pytest.mark.parametrize("env_id,updater", CASES)
