@@ -21,6 +21,7 @@ import gymnasium as gym  # noqa: E402
 
 import vf_envs  # noqa: E402
 from baselines.proportional import ProportionalOperator  # noqa: E402
+from vf_envs._io import make_shareable  # noqa: E402
 from vf_envs.errors import VFError  # noqa: E402
 
 
@@ -59,9 +60,7 @@ def main(argv=None) -> int:
                 obs, _, terminated, truncated, info = env.step(operator.predict(obs)[0])
                 if terminated or truncated:
                     break
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make the video unreadable to others
+        make_shareable(tmp)  # mkstemp's 0600 would make the video unreadable to others
         os.replace(tmp, args.out)
     finally:
         if os.path.exists(tmp):

@@ -9,7 +9,14 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write", "json_safe", "read_text_lines"]
+__all__ = ["atomic_write", "json_safe", "make_shareable", "read_text_lines"]
+
+
+def make_shareable(path: str | os.PathLike[str]) -> None:
+    """Give ``path`` the mode a new file gets (0666 minus the umask), not ``mkstemp``'s owner-only 0600."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 @contextlib.contextmanager
@@ -22,9 +29,7 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make shared results unreadable to others
+    make_shareable(tmp)  # mkstemp's 0600 would make shared results unreadable to others
     try:
         with os.fdopen(fd, mode) as handle:
             yield handle

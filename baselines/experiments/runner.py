@@ -422,6 +422,10 @@ def run_sweep(
 
     last_table = [time.monotonic()]
 
+    def table_rows() -> list[dict[str, Any]]:
+        """The sweep's finished rows, by run id (rows of other sweeps in ``out`` are left out)."""
+        return [r for k, r in sorted(rows_by_id.items()) if k in ids]
+
     def finished(row: dict[str, Any]) -> None:
         if bar is not None:
             bar.update(1)
@@ -431,7 +435,7 @@ def run_sweep(
             on_done(row)
         now = time.monotonic()
         if now - last_table[0] >= TABLE_PERIOD:  # results.csv as the sweep goes, at most every TABLE_PERIOD s
-            _write_table(out, [r for k, r in sorted(rows_by_id.items()) if k in ids])
+            _write_table(out, table_rows())
             last_table[0] = now
 
     errors: list[str] = []
@@ -475,12 +479,12 @@ def run_sweep(
                     raise
     except BaseException:  # Ctrl-C or a crash: the table lists every run that finished, then the error goes on
         with contextlib.suppress(OSError):
-            _write_table(out, [r for k, r in sorted(rows_by_id.items()) if k in ids])
+            _write_table(out, table_rows())
         raise
     finally:
         if bar is not None:
             bar.close()
-    rows = [r for k, r in sorted(rows_by_id.items()) if k in ids]
+    rows = table_rows()
     _write_table(out, rows)
     if errors:
         raise RuntimeError(f"{len(errors)} run(s) failed (rerun to retry them):\n" + "\n".join(errors))
