@@ -59,6 +59,7 @@ import numpy as np
 from baselines._common import OneLineParser, die_with_parent, observation_batch, package_versions
 from vf_envs import VFError
 from vf_envs._io import atomic_write
+from vf_envs._validation import nonnegative_float, positive_float
 from vf_envs.envs.observation import OBS
 from vf_envs.envs.tasks import TASKS, make_task
 from vf_envs.registration import env_id
@@ -179,11 +180,7 @@ def ppo_config(config: Any = None) -> dict[str, Any]:
 def _check_fields(obj: Any, positive: tuple[str, ...] = ()) -> None:
     """Every field a finite number >= 0 (those in ``positive`` > 0); a VFError names the first that is not."""
     for f in fields(obj):
-        v = getattr(obj, f.name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise VFError(f"{f.name} must be a finite number >= 0, got {v!r}")
-        if f.name in positive and v <= 0:
-            raise VFError(f"{f.name} must be > 0, got {v!r}")
+        (positive_float if f.name in positive else nonnegative_float)(f.name, getattr(obj, f.name))
 
 
 @dataclass(frozen=True)
