@@ -14,7 +14,49 @@ import numpy as np
 from vf_envs import VFError
 from vf_envs.envs.observation import OBS
 
-__all__ = ["OneLineParser", "die_with_parent", "observation_batch", "package_versions"]
+__all__ = ["OneLineParser", "deliver_ctrl_c_from_callbacks", "die_with_parent", "observation_batch", "package_versions"]
+
+
+def _interrupt_main_soon() -> None:
+    """Mark SIGINT pending in the main thread a few milliseconds from now, from a helper thread.
+
+    Not at once: the pending signal is acted on at the next Python bytecode,
+    which would still be inside the callback or this hook.
+    """
+    import _thread
+    import threading
+    import time
+
+    def later() -> None:
+        time.sleep(0.005)
+        _thread.interrupt_main()
+
+    threading.Thread(target=later, name="redeliver-ctrl-c", daemon=True).start()
+
+
+def _redeliver_keyboard_interrupt(unraisable: Any) -> None:
+    """``sys.unraisablehook``: a Ctrl-C dropped by a C callback is sent again; anything else is printed as usual."""
+    try:
+        if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+            _interrupt_main_soon()
+            return
+        sys.__unraisablehook__(unraisable)
+    except KeyboardInterrupt:  # a second Ctrl-C while this hook runs: sent again too
+        _interrupt_main_soon()
+
+
+def deliver_ctrl_c_from_callbacks() -> None:
+    """Make a Ctrl-C that arrives inside a C callback stop the process instead of being lost.
+
+    CPython cannot propagate an exception out of a ``ctypes`` callback: it
+    prints "Exception ignored on calling ctypes callback function" and goes on.
+    Numba's compiler (llvmlite) calls back into Python while it compiles, so a
+    Ctrl-C during a first-run compile used to be printed and dropped, and the
+    sweep ran on. This hook re-raises the signal; the ``KeyboardInterrupt``
+    then surfaces in the code that made the C call. Installed by the
+    command-line tools and the sweep's worker processes.
+    """
+    sys.unraisablehook = _redeliver_keyboard_interrupt
 
 
 def die_with_parent() -> None:

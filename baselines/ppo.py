@@ -56,7 +56,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines._common import OneLineParser, die_with_parent, observation_batch, package_versions
+from baselines._common import OneLineParser, deliver_ctrl_c_from_callbacks, die_with_parent, observation_batch, package_versions
 from vf_envs import VFError
 from vf_envs._io import atomic_write
 from vf_envs._validation import nonnegative_float, positive_float
@@ -499,6 +499,7 @@ def _env_factory(task, updater, seed, observation, episode_seconds, monitor_dir,
         import torch
 
         die_with_parent()  # in a SubprocVecEnv worker: exit with the trainer (no orphans after a kill -9)
+        deliver_ctrl_c_from_callbacks()  # a Ctrl-C during numba's first compile is not lost
         torch.set_num_threads(1)
         env = make_training_env(task, updater, seed, observation, episode_seconds, monitor_dir, agent_dt, costs, loop)
         env.reset(seed=seed)
@@ -931,6 +932,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ship", action="store_true", help="copy the result into baselines/policies/<task>/")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
+    deliver_ctrl_c_from_callbacks()
     try:
         from vf_envs.phase import available_updaters
 

@@ -35,7 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 import vf_envs  # noqa: F401  (registers the env ids)
-from baselines._common import die_with_parent
+from baselines._common import deliver_ctrl_c_from_callbacks, die_with_parent
 from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, SETTINGS, RunSpec
 from baselines.profiles import sample_population
 from baselines.scripted import make_scripted_operator
@@ -253,8 +253,9 @@ def check_run(row_path: Path) -> tuple[dict[str, Any] | None, str]:
 
 
 def _import_all(modules: Sequence[str]) -> None:
-    """Worker initializer: exit with the parent (no orphans), import the modules that register the sweep's tasks."""
+    """Worker initializer: exit with the parent (no orphans), stop on Ctrl-C, import the modules of the sweep's tasks."""
     die_with_parent()
+    deliver_ctrl_c_from_callbacks()
     for module in modules:
         importlib.import_module(module)
 

@@ -1,0 +1,70 @@
+"""A Ctrl-C that lands inside a C callback (numba's compiler calls back into Python) is not lost.
+
+CPython prints an exception raised in a ``ctypes`` callback and drops it; a
+sweep interrupted during a worker's first numba compile used to print
+"Exception ignored on calling ctypes callback function" and run on. The
+command-line tools and the sweep's workers install
+:func:`baselines._common.deliver_ctrl_c_from_callbacks`.
+"""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="calls libc's qsort through ctypes")
+
+#: qsort with a Python comparator that receives a SIGINT on its first call, then 1 s of ordinary Python.
+_PROGRAM = textwrap.dedent(
+    """
+    import ctypes, signal, sys, time
+    {setup}
+    CMP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int))
+    calls = []
+    def compare(a, b):
+        calls.append(1)
+        if len(calls) == 1:
+            signal.raise_signal(signal.SIGINT)
+        return a[0] - b[0]
+    values = (ctypes.c_int * 6)(5, 1, 4, 2, 6, 3)
+    try:
+        ctypes.CDLL(None).qsort(values, 6, ctypes.sizeof(ctypes.c_int), CMP(compare))
+        time.sleep(1.0)
+        print("ran on")
+    except KeyboardInterrupt:
+        print("interrupted")
+    """
+)
+
+
+def _run(setup):
+    return subprocess.run([sys.executable, "-c", _PROGRAM.format(setup=setup)], capture_output=True, text=True,
+                          timeout=60)  # fmt: skip
+
+
+def test_without_the_hook_cpython_drops_the_ctrl_c():
+    done = _run("")
+    assert done.stdout.strip() == "ran on" and "Exception ignored" in done.stderr
+
+
+@pytest.mark.parametrize(
+    "setup",
+    [
+        "from baselines._common import deliver_ctrl_c_from_callbacks; deliver_ctrl_c_from_callbacks()",
+        "from baselines.experiments.runner import _import_all; _import_all([])",  # the sweep's worker initializer
+    ],
+    ids=["hook", "sweep-worker"],
+)
+def test_with_the_hook_the_ctrl_c_stops_the_code_that_made_the_call_and_nothing_is_printed(setup):
+    done = _run(setup)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "interrupted" and done.stderr == ""
+
+
+def test_other_unraisable_exceptions_are_still_printed():
+    setup = "from baselines._common import deliver_ctrl_c_from_callbacks; deliver_ctrl_c_from_callbacks()"
+    program = setup + "\nclass Bad:\n    def __del__(self):\n        raise RuntimeError('from __del__')\nBad()\n"
+    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, timeout=60)
+    assert "Exception ignored" in done.stderr and "from __del__" in done.stderr
