@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     if args.resolution < 10:
         parser.error("--resolution must be >= 10")
 
-    curve = library.ellipse(a=0.2, b=0.1)
+    curve = library.ellipse(a=0.2, b=0.1, center=(0.0, 0.0, 0.0))  # about the origin: the plot reads in its own frame
     s_all = np.linspace(0.0, curve.length, 600)
     mu = curve.position(s_all)
     s_i = curve.closest([0.2, 0.0, 0.0]).s  # tip of the major axis

@@ -20,12 +20,15 @@ from vf_envs.curves import Curve, fit_bernstein, fit_bspline, library, spatial_s
 from vf_envs.curves.bases import evaluate_reference
 from vf_envs.errors import VFError
 
+#: The analytic checks below place the shapes about the origin (the library's default is in the robot's workspace).
+ORIGIN = (0.0, 0.0, 0.0)
+
 # ------------------------------------------------------------------ fixtures
 
 
 @pytest.fixture(scope="module")
 def circle():
-    return library.circle(radius=0.1)
+    return library.circle(radius=0.1, center=ORIGIN)
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +40,12 @@ def fine_circle():
 
 @pytest.fixture(scope="module")
 def ellipse():
-    return library.ellipse(a=0.2, b=0.1)
+    return library.ellipse(a=0.2, b=0.1, center=ORIGIN)
 
 
 @pytest.fixture(scope="module")
 def helix():
-    return library.helix(radius=0.05, pitch=0.03)
+    return library.helix(radius=0.05, pitch=0.03, center=ORIGIN)
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +55,7 @@ def monitor():
 
 @pytest.fixture(scope="module")
 def figure_eight():
-    return library.figure_eight()
+    return library.figure_eight(center=ORIGIN)
 
 
 LINE_START = np.array([0.1, 0.2, 0.3])

@@ -158,9 +158,9 @@ def test_arc_centre_is_an_ambiguous_closest_point(curves):
 
 
 @pytest.mark.parametrize("name", ["circle", "ellipse", "figure_eight", "corner_path"])
-def test_planar_shapes_lie_in_the_xy_plane(curves, name):
+def test_planar_shapes_lie_in_the_xy_plane_at_the_workspace_height(curves, name):
     pts = curves[name].position(np.linspace(0.0, curves[name].length, 501))
-    np.testing.assert_array_equal(pts[:, 2], 0.0)
+    np.testing.assert_allclose(pts[:, 2], library.WORKSPACE_CENTER[2], rtol=0, atol=1e-12)
 
 
 def test_plane_and_center_arguments_move_the_shape():
@@ -174,8 +174,10 @@ def test_corner_path_passes_near_its_corners(curves):
     """The fit rounds the corners but stays within a few mm of the staircase."""
     path = curves["corner_path"]
     pts = path.position(np.linspace(0.0, path.length, 6001))
+    first = np.asarray(library.WORKSPACE_CENTER) - [0.15, 0.15, 0.0]  # centred: 3 steps of 10 cm
     for corner in ([0.1, 0.0, 0.0], [0.1, 0.1, 0.0], [0.2, 0.1, 0.0], [0.2, 0.2, 0.0]):
-        assert np.linalg.norm(pts - corner, axis=-1).min() < 3e-3
+        assert np.linalg.norm(pts - (first + corner), axis=-1).min() < 3e-3
+    np.testing.assert_allclose(pts[0], first, atol=3e-3)
 
 
 # -------------------------------------------------------------------- errors

@@ -3,6 +3,8 @@ import pytest
 
 from vf_envs.curves import Curve, library
 
+ORIGIN = (0.0, 0.0, 0.0)  # the analytic checks place the circle about the origin
+
 
 @pytest.fixture(scope="session")
 def line() -> Curve:
@@ -13,7 +15,7 @@ def line() -> Curve:
 @pytest.fixture(scope="session")
 def circle() -> Curve:
     """Circle r = 0.1 m about the origin in the xy plane, seam at -π/2."""
-    return library.circle(radius=0.1)
+    return library.circle(radius=0.1, center=ORIGIN)
 
 
 @pytest.fixture(scope="session")

@@ -148,7 +148,7 @@ def test_propagate_holds_the_jerk(line):
 
 def _chord_pass_peak(name: str, eps: float, **options) -> float:
     """Peak |ṡ| while the EE crosses a r = 0.1 m circle on a chord ε from its centre."""
-    circle = library.circle(radius=0.1)
+    circle = library.circle(radius=0.1, center=(0.0, 0.0, 0.0))
     upd = make_updater(name, **options)
     v, n = 0.05, int(3.2 / upd.dt)
     t = np.arange(n) * upd.dt

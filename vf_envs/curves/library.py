@@ -8,7 +8,12 @@ the basis size is chosen by the fit tolerance :data:`LIBRARY_TOLERANCE`
 (the smallest basis within 5 µm of the shape, or the finest one tried) rather than by
 cross-validation. These are the *exact* shapes; the tasks' default curves
 are demonstrations of them (:mod:`vf_envs.curves.demonstrated`). Positions are in the robot base frame [m]; a planar
-shape lies in the plane spanned by the two axes named in ``plane``. The
+shape lies in the plane spanned by the two axes named in ``plane``. At their
+defaults every shape lies in the arm's reach (the test shapes about
+:data:`WORKSPACE_CENTER`), so each runs in both environments; the closed ones
+(circle, ellipse, figure-eight) need ``closed_curve="open"`` there, since the
+phase does not wrap at their seam, and center reaching on the staircase needs
+``goal="osculating"`` (it has no centre). The
 lengths and curvature ranges quoted below are those of the fitted curves at
 the default arguments (checked by the test suite).
 
@@ -62,6 +67,12 @@ _PLANES = {"xy": (0, 1), "yz": (1, 2), "xz": (0, 2)}
 
 #: Largest fit error [m] accepted for the noise-free library shapes (the ``tolerance`` rule).
 LIBRARY_TOLERANCE = 5e-6
+
+#: [m] The default centre of the test shapes (circle, ellipse, figure-eight, corner path; the
+#: helix's axis stands on it): 0.5 m in front of the robot's base, 0.3 m above the table, where
+#: the arc of center reaching lies. Every library curve at its defaults is within the arm's
+#: reach with the tool pointing down, in both tasks (tests/envs/test_library_curves.py).
+WORKSPACE_CENTER = (0.50, 0.0, 0.30)
 
 #: Dense analytic samples per metre before spatial sampling (0.25 mm steps).
 _DENSITY = 4000
@@ -117,7 +128,7 @@ def arc(
 
 def circle(
     radius: float = 0.10,
-    center: Any = (0.0, 0.0, 0.0),
+    center: Any = WORKSPACE_CENTER,
     plane: str = "xy",
     start_angle: float = -np.pi / 2,
     spacing: float = 0.005,
@@ -136,7 +147,7 @@ def circle(
 def ellipse(
     a: float = 0.20,
     b: float = 0.10,
-    center: Any = (0.0, 0.0, 0.0),
+    center: Any = WORKSPACE_CENTER,
     plane: str = "xy",
     spacing: float = 0.005,
 ) -> Curve:
@@ -154,7 +165,7 @@ def ellipse(
 
 def figure_eight(
     size: float = 0.20,
-    center: Any = (0.0, 0.0, 0.0),
+    center: Any = WORKSPACE_CENTER,
     plane: str = "xy",
     spacing: float = 0.005,
 ) -> Curve:
@@ -172,10 +183,13 @@ def helix(
     radius: float = 0.05,
     pitch: float = 0.03,
     turns: float = 3.0,
-    center: Any = (0.0, 0.0, 0.0),
+    center: Any = (WORKSPACE_CENTER[0], WORKSPACE_CENTER[1], WORKSPACE_CENTER[2] - 0.05),
     spacing: float = 0.005,
 ) -> Curve:
-    """Helix about the z axis through ``center``, starting at angle 0.
+    """Helix about the vertical axis through ``center``, starting at angle 0 and rising from ``center``.
+
+    The default ``center`` is 5 cm below :data:`WORKSPACE_CENTER`, so that the
+    three default turns (9 cm of rise) straddle it.
 
     Closed forms with c = pitch/2π: κ = r/(r² + c²), τ = c/(r² + c²), and the
     osculating centre lies on the normal (towards the axis) at 1/κ, i.e.
@@ -199,11 +213,14 @@ def helix(
 def corner_path(
     step: float = 0.10,
     n_steps: int = 3,
-    center: Any = (0.0, 0.0, 0.0),
+    center: Any = WORKSPACE_CENTER,
     plane: str = "xy",
     spacing: float = 0.005,
 ) -> Curve:
-    """Staircase polyline with 90° corners: ``n_steps`` × (right ``step``, up ``step``).
+    """Staircase polyline with 90° corners: ``n_steps`` × (right ``step``, up ``step``), centred on ``center``.
+
+    The middle of the staircase's bounding square is at ``center`` (the
+    first corner is ``n_steps·step/2`` left of and below it).
 
     The basis fit rounds each corner (paper Sec. II, note after Remark 1:
     the fit keeps μ and its Jacobian continuous); the rounding radius and the
@@ -215,7 +232,7 @@ def corner_path(
     corners = [(0.0, 0.0)]
     for k in range(n_steps):
         corners += [((k + 1) * step, k * step), ((k + 1) * step, (k + 1) * step)]
-    corners = np.asarray(corners)
+    corners = np.asarray(corners) - n_steps * step / 2
     return _build("corner_path", _embed(corners, center, plane), spacing)
 
 

@@ -51,6 +51,13 @@ PHYSICS_DT_RANGE = (1e-5, 0.01)
 #: [s] the longest agent step (one observation and action).
 MAX_AGENT_DT = 1.0
 
+#: [m] A curve whose ends are nearer than this is closed: a hand a couple of centimetres off the
+#: curve would be as near to one end as to the other (``closed_curve``).
+CLOSED_GAP = 0.02
+
+#: What the env does with a closed curve: refuse it, or treat it as open at its seam.
+CLOSED_CURVE_CHOICES = ("refuse", "open")
+
 
 def _ratio(name: str, period: float, base: float, base_name: str) -> int:
     k = round(period / base)
@@ -166,10 +173,18 @@ class VirtualFixtureEnv(gym.Env):
 
     ## Arguments
 
-    ``task`` ("center_reaching", "target_following" or a Task);
+    ``task`` ("center_reaching", "target_following" or a Task; e.g.
+    ``CenterReachingTask(goal="osculating")``);
     ``updater`` (any of :func:`vf_envs.phase.available_updaters`; "gc": no fixture);
     ``updater_kwargs`` (options of the updater; the LQT's default to the
-    task's ``lqt_options``); ``curve`` (a Curve or a library name); ``physics_dt``
+    task's ``lqt_options``); ``curve`` (a Curve, a library name -- every
+    library curve at its defaults lies in the arm's reach -- or a saved
+    curve or demonstration file); ``closed_curve`` ("refuse", the default,
+    or "open": what to do with a curve whose ends are within
+    :data:`CLOSED_GAP` of each other. The phase s runs over [0, L] and does
+    not wrap, so after one lap the fixture holds the hand at the seam;
+    "open" accepts the curve with that seam, e.g. for one lap of target
+    following; docs/design.md §2.1); ``physics_dt``
     (1 ms; 10 µs to 10 ms), ``control_dt`` (= physics_dt), ``updater_dt``
     (the updater's own), ``agent_dt`` (20 ms; at most 1 s) -- each a
     multiple of the previous;
@@ -239,6 +254,7 @@ class VirtualFixtureEnv(gym.Env):
         force_rate_weight: float = 0.05,
         failure_penalty: float = 10.0,
         workspace_radius: float = 0.5,
+        closed_curve: str = "refuse",
     ) -> None:
         self.task = make_task(task)
         if not isinstance(updater, str) or updater not in available_updaters():
@@ -249,6 +265,7 @@ class VirtualFixtureEnv(gym.Env):
         self.render_mode = render_mode
         action_mode = choice("action_mode", action_mode, ("hand", "force"))
         self.curve = self._make_curve(curve)
+        self._check_seam(choice("closed_curve", closed_curve, CLOSED_CURVE_CHOICES))
 
         # Rates: physics <= control <= updater, control <= agent.
         self.physics_dt = positive_float("physics_dt", physics_dt)
@@ -303,6 +320,8 @@ class VirtualFixtureEnv(gym.Env):
         self._vel_limit = 3.0 * np.array(panda_data().velocity_limits)
         # Fixed tool orientation (pointing down) and the start on the curve.
         self._q_start, self._rotation = self.sim.configuration_at(self.curve.position(self.task.start_phase(self.curve)))
+        if not self.task.moving_target:
+            self._check_goal()
         self.fixture = FixtureController(self.curve, guides=self.updater.guides, admittance=admittance, gains=gains,
                                          dt=self.control_dt, reference_cutoff=reference_cutoff,
                                          torque_limits=self.sim.torque_limits, home=self._home)  # fmt: skip
@@ -329,6 +348,28 @@ class VirtualFixtureEnv(gym.Env):
         if curve is None:
             return self.task.default_curve()
         return library.resolve_curve(curve)
+
+    def _check_seam(self, closed_curve: str) -> None:
+        """Refuse a closed curve unless told to treat it as open (``closed_curve``)."""
+        gap = float(np.linalg.norm(self.curve.position(self.curve.length) - self.curve.position(0.0)))
+        if gap < CLOSED_GAP and closed_curve == "refuse":
+            raise VFError(f"the curve {self.curve.source or ''!s} is closed (its ends are {1e3 * gap:.1f} mm apart): "
+                          "the phase runs over [0, L] and does not wrap, so after one lap the fixture would hold the "
+                          "hand at the seam. Pass closed_curve='open' to use it with that seam, or an open curve")  # fmt: skip
+
+    def _check_goal(self) -> None:
+        """A fixed goal (center reaching) must lie in the workspace and in the arm's reach."""
+        goal = np.asarray(self.task.target(self.curve, 0.0), dtype=np.float64)
+        distance = float(np.linalg.norm(goal - self.curve.samples.mean(axis=0)))
+        if distance > self.workspace_radius:
+            raise VFError(f"the {self.task.name} goal of this curve lies {distance:.3g} m from the curve's centroid, "
+                          f"outside the workspace (workspace_radius={self.workspace_radius} m): the curve has no "
+                          "centre within reach (nearly straight, or a staircase); use a curved fixture, or the task "
+                          "with goal='osculating' (the centre of curvature at goal_fraction)")  # fmt: skip
+        _, err = self.sim.solve_ik(goal, self._rotation, self._q_start)
+        if err > 1e-4:
+            raise VFError(f"the {self.task.name} goal {np.round(goal, 3).tolist()} m is out of the arm's reach with the "
+                          f"tool pointing down (IK error {err:.3g} m)")  # fmt: skip
 
     @staticmethod
     def _make_arm(profile: Any) -> ArmImpedance:
