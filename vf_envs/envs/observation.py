@@ -12,11 +12,23 @@ index observation                                  unit
 
 >>> from vf_envs.envs.observation import OBS
 >>> x, goal = obs[OBS.ee_position], obs[OBS.target]      # doctest: +SKIP
+
+With ``observation="dict"`` the env returns the goal-conditioned form of the
+Gymnasium-Robotics convention instead (:func:`goal_dict`): ``observation``
+(the vector without the target: EE position and velocity, force, and the
+phase if observed), ``achieved_goal`` (the EE position) and
+``desired_goal`` (the target or goal), all in the task frame.
 """
 
 from __future__ import annotations
 
-__all__ = ["OBS", "ObservationLayout"]
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["OBS", "OBSERVATIONS", "ObservationLayout", "goal_dict", "goal_space"]
+
+#: The env's ``observation`` argument: the flat vector, or the goal-conditioned dict.
+OBSERVATIONS = ("vector", "dict")
 
 
 class ObservationLayout:
@@ -36,3 +48,23 @@ class ObservationLayout:
 
 #: The layout of every environment of the suite.
 OBS = ObservationLayout()
+
+
+def _without_target(vector: np.ndarray) -> np.ndarray:
+    return np.concatenate([vector[..., : OBS.target.start], vector[..., OBS.target.stop :]], axis=-1)
+
+
+def goal_dict(vector: np.ndarray) -> dict[str, np.ndarray]:
+    """The goal-conditioned observation of a flat one (each entry a new array)."""
+    return {"observation": _without_target(vector), "achieved_goal": vector[OBS.ee_position].copy(),
+            "desired_goal": vector[OBS.target].copy()}  # fmt: skip
+
+
+def goal_space(box: spaces.Box) -> spaces.Dict:
+    """The :class:`gymnasium.spaces.Dict` matching :func:`goal_dict` of vectors in ``box``."""
+
+    def part(select) -> spaces.Box:
+        return spaces.Box(select(box.low), select(box.high), dtype=box.dtype)
+
+    return spaces.Dict({"observation": part(_without_target), "achieved_goal": part(lambda v: v[OBS.ee_position]),
+                        "desired_goal": part(lambda v: v[OBS.target])})  # fmt: skip

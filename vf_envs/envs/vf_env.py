@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -23,7 +23,7 @@ from vf_envs.control.admittance import admittance_form
 from vf_envs.control.hand import NOISE_CHANNELS
 from vf_envs.curves import Curve, library
 from vf_envs.envs import _ticks
-from vf_envs.envs.observation import OBS
+from vf_envs.envs.observation import OBS, OBSERVATIONS, goal_dict, goal_space
 from vf_envs.envs.tasks import Task, make_task
 from vf_envs.errors import VFError
 from vf_envs.phase import PhaseUpdater, available_updaters, make_updater
@@ -138,6 +138,14 @@ class VirtualFixtureEnv(gym.Env):
     Values are clipped to the bounds (±2 m, ±10 m/s, ±4 max_force, and
     [0, 1], ±10 m/s, ±1000 m/s² for the phase).
 
+    ``observation="dict"``: the goal-conditioned form of Gymnasium-Robotics
+    (for hindsight experience replay), a ``Dict`` of ``observation`` (the
+    vector above without the target: 9 values, or 12 with the phase),
+    ``achieved_goal`` (EE position) and ``desired_goal`` (target or goal),
+    with :meth:`compute_reward` recomputing a step's reward for other goals
+    (:func:`vf_envs.envs.observation.goal_dict`). The scripted and learned
+    operators of ``baselines`` read the vector form.
+
     ## Rewards
 
     Per agent step: ``-tracking_weight · ‖e‖ [m]`` (EE to target or goal),
@@ -211,14 +219,17 @@ class VirtualFixtureEnv(gym.Env):
     low-passed velocity estimate, F/T noise -- used for the phase updater,
     the controller, the observation and the recording; False: exact
     measurements; or a SensorNoise / mapping of its fields);
-    ``observe_phase``; ``render_mode``, ``width``, ``height``, ``camera``;
+    ``observe_phase``; ``observation`` ("vector", the default, or "dict":
+    the goal-conditioned form above); ``render_mode``, ``width``, ``height``, ``camera``;
     ``record``; the reward weights; ``workspace_radius``.
 
     ## Version History
 
     * v0: initial release. Since: the relative admittance form and the
       measurement model by default (``reference="static"`` and
-      ``sensor_noise=False`` give the earlier behaviour).
+      ``sensor_noise=False`` give the earlier behaviour); the
+      ``observation="dict"`` option and :meth:`compute_reward`; the
+      ``closed_curve`` option (closed curves were taken as open before).
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
@@ -244,6 +255,7 @@ class VirtualFixtureEnv(gym.Env):
         gains: CartesianGains | None = None,
         sensor_noise: bool | SensorNoise | Mapping[str, float] = True,
         observe_phase: bool = False,
+        observation: str = "vector",
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -304,6 +316,7 @@ class VirtualFixtureEnv(gym.Env):
             raise VFError(f"admittance must be an AdmittanceConfig or a mapping, got {type(admittance).__name__}")
         self.sensor_noise = sensor_noise_config(sensor_noise)
         self.observe_phase = boolean("observe_phase", observe_phase)
+        self.observation_mode = choice("observation", observation, OBSERVATIONS)
         self.record = boolean("record", record)
         self.weights = {
             "tracking": nonnegative_float("tracking_weight", tracking_weight),
@@ -340,6 +353,9 @@ class VirtualFixtureEnv(gym.Env):
             low[OBS.phase.start] = 0.0
         assert high.shape == (n_obs,)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._obs_bounds = (self.observation_space.low, self.observation_space.high)  # of the vector, in either mode
+        if self.observation_mode == "dict":
+            self.observation_space = goal_space(self.observation_space)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         self._obs = np.zeros(n_obs, dtype=np.float32)
 
@@ -429,7 +445,7 @@ class VirtualFixtureEnv(gym.Env):
         self._x_last = x0
         self._intent = x0 - self.origin  # the relaxed hand, where it holds the handle
         self._observe(x0, np.zeros(3))
-        return self._obs.copy(), self._info(0.0, {})
+        return self._observation(), self._info(0.0, {})
 
     def step(self, action: Any):
         if not hasattr(self, "_phase"):
@@ -477,7 +493,7 @@ class VirtualFixtureEnv(gym.Env):
             self._error_min = min(self._error_min, error)
             self._observe(x, xd)
         terminated = self._failure is not None
-        return self._obs.copy(), float(reward), terminated, False, self._info(error, terms)
+        return self._observation(), float(reward), terminated, False, self._info(error, terms)
 
     def render(self):
         if self.render_mode is None:
@@ -612,7 +628,50 @@ class VirtualFixtureEnv(gym.Env):
         if self.observe_phase:
             ph = self._phase
             obs[OBS.phase] = (ph.s / self.curve.length, ph.sdot, ph.sddot) if self.updater.guides else (0.0, 0.0, 0.0)
-        np.clip(obs, self.observation_space.low, self.observation_space.high, out=obs)
+        np.clip(obs, *self._obs_bounds, out=obs)
+
+    def _observation(self) -> np.ndarray | dict[str, np.ndarray]:
+        return goal_dict(self._obs) if self.observation_mode == "dict" else self._obs.copy()
+
+    @property
+    def compute_reward(self) -> Callable[[Any, Any, Any], np.ndarray | float]:
+        """``compute_reward(achieved_goal, desired_goal, info)``, with ``observation="dict"`` only.
+
+        Checkers (Gymnasium-Robotics', stable-baselines3's) take an env with a
+        ``compute_reward`` for a goal-conditioned one, so the vector form has
+        none (``hasattr`` is False). See :meth:`_compute_reward`.
+        """
+        if self.observation_mode != "dict":
+            raise AttributeError("compute_reward belongs to the goal-conditioned form: make the env with "
+                                 "observation='dict'")  # fmt: skip
+        return self._compute_reward
+
+    def _compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray | float:
+        """The step reward for other goals (hindsight relabelling; Gymnasium-Robotics' ``GoalEnv`` signature).
+
+        ``achieved_goal``, ``desired_goal``: (3,) or (n, 3) positions in the
+        task frame [m]; ``info``: the step's info dict, or a sequence of n of
+        them (as stable-baselines3's HER replay buffer passes). The reward is
+        the step's, with the tracking term recomputed for the given goals:
+        ``-tracking_weight ‖achieved - desired‖`` plus the info's effort and
+        force-rate terms, minus ``failure_penalty`` where the info reports a
+        failure. With the step's own goals it equals the step's reward (up to
+        the float32 rounding of the observation).
+        """
+        achieved = np.asarray(achieved_goal, dtype=np.float64)
+        desired = np.asarray(desired_goal, dtype=np.float64)
+        if achieved.shape != desired.shape or achieved.shape[-1:] != (3,) or achieved.ndim > 2:
+            raise VFError(f"achieved_goal and desired_goal must both be (3,) or (n, 3), got {achieved.shape} and "
+                          f"{desired.shape}")  # fmt: skip
+        infos = [info] if isinstance(info, Mapping) else list(info)
+        n = 1 if achieved.ndim == 1 else achieved.shape[0]
+        if len(infos) != n or not all(isinstance(i, Mapping) for i in infos):
+            raise VFError(f"info must be the step's info dict or a sequence of {n} of them, got {type(info).__name__}")
+        rest = np.array([i.get("reward_effort", 0.0) + i.get("reward_force_rate", 0.0)
+                         - (self.failure_penalty if "failure" in i else 0.0) for i in infos])  # fmt: skip
+        tracking = -self.weights["tracking"] * np.linalg.norm(achieved - desired, axis=-1)
+        reward = tracking + (rest if achieved.ndim == 2 else rest[0])
+        return float(reward) if achieved.ndim == 1 else np.atleast_1d(reward)
 
     def _info(self, error: float, terms: dict[str, float]) -> dict[str, Any]:
         info: dict[str, Any] = {
