@@ -67,7 +67,7 @@ from vf_envs._io import atomic_write, json_safe
 from vf_envs.curves import library
 from vf_envs.curves.geometry import distance_spread
 from vf_envs.envs.tasks import CenterReachingTask
-from vf_envs.metrics import force_rates, rate_stats
+from vf_envs.metrics import force_rates, low_pass, rate_stats
 
 __all__ = ["PAPER_TABLE", "STALE_NOTE", "mark_stale", "summarize", "write_report"]
 
@@ -265,6 +265,14 @@ def _checks(summary: dict[str, Any]) -> list[tuple[str, bool, str]]:
 
 
 # ----------------------------------------------------------------- figures
+#: The low-pass of the force before its rates (vf_envs.metrics.force_rates' default) and in the Fig. 5 traces [Hz].
+_FORCE_CUTOFF_HZ = 20.0
+#: Fig. 5 draws the force direction where |F_xy| is at least this [N] (force_rates masks |F| below the same).
+_MIN_FORCE_N = 1.0
+#: Length of the Fig. 6 time-series window [s] (the middle of the run) and the phase-lag sampling period [s].
+_WINDOW_S, _LAG_PERIOD_S = 5.0, 0.04
+
+
 def _savefig(fig, path: Path) -> None:
     import matplotlib.pyplot as plt
 
@@ -273,7 +281,17 @@ def _savefig(fig, path: Path) -> None:
     plt.close(fig)
 
 
+def _new_figure(size: tuple[float, float]):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=size, layout="constrained")  # not registered with pyplot: nothing leaks if unsaved
+
+
 def _excerpt_near_centre(log: dict[str, np.ndarray], goal: np.ndarray, seconds: float = 6.0) -> slice:
+    """``seconds`` of the log centred on the EE's closest approach to ``goal`` (the whole log if shorter)."""
     d = np.linalg.norm(log["x"] - goal, axis=1)
     dt = float(np.median(np.diff(log["time"])))
     n = int(seconds / dt)
@@ -282,40 +300,93 @@ def _excerpt_near_centre(log: dict[str, np.ndarray], goal: np.ndarray, seconds: 
     return slice(start, start + n)
 
 
-def _shade(ax, t: np.ndarray, inside: np.ndarray, label: str | None = None) -> None:
-    """Shade the spans of ``t`` where ``inside`` is true (the near-EDS window)."""
+def _middle_window(t: np.ndarray, seconds: float = _WINDOW_S) -> np.ndarray:
+    """Mask of the ``seconds`` in the middle of the run (the whole run if shorter)."""
+    mid = 0.5 * (t[0] + t[-1])
+    return (t >= mid - seconds / 2) & (t < mid + seconds / 2)
+
+
+def _shade(ax, t: np.ndarray, inside: np.ndarray, color: str = "0.85", alpha: float = 1.0) -> None:
+    """Shade the spans of ``t`` where ``inside`` is true (the near-EDS window), behind the data."""
     if not inside.any():
         return
     edges = np.flatnonzero(np.diff(np.r_[0, inside.astype(np.int8), 0]))
-    for k, (a, b) in enumerate(zip(edges[::2], edges[1::2])):
-        ax.axvspan(t[a], t[b - 1], color="0.85", zorder=0, label=label if k == 0 else None)
+    for a, b in zip(edges[::2], edges[1::2]):
+        ax.axvspan(t[a], t[b - 1], color=color, alpha=alpha, lw=0, zorder=0)
 
 
-def _boxes(ax, data: dict[str, np.ndarray], title: str, unit: str) -> None:
+def _unwrapped_direction(force: np.ndarray, min_force: float = _MIN_FORCE_N) -> np.ndarray:
+    """∠F in the xy plane [rad] relative to its first defined sample, unwrapped; NaN where |F_xy| < ``min_force``.
+
+    Unwrapped over the defined samples only, so that no two consecutive drawn
+    values differ by more than π, across a masked gap included (there the
+    direction is meaningless, and unwrapping through it would add arbitrary
+    turns).
+    """
+    angle = np.full(len(force), np.nan)
+    valid = np.hypot(force[:, 0], force[:, 1]) >= min_force
+    if valid.any():
+        a = np.unwrap(np.arctan2(force[valid, 1], force[valid, 0]))
+        angle[valid] = a - a[0]
+    return angle
+
+
+def _phase_lag(log: dict[str, np.ndarray], curve, window: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, s*(x) - s, s_target - s*(x)) [s, mm, mm] over ``window``, every ``_LAG_PERIOD_S``.
+
+    s*(x) is the exact nearest point of the EE (the summary's ``phase_lag_mm``
+    is the run mean of the first); s_target the target's nearest point (it
+    moves on the curve). NaN phase (GC) gives a NaN lag.
+    """
+    dt = float(np.median(np.diff(log["time"])))
+    idx = np.flatnonzero(window)[:: max(1, round(_LAG_PERIOD_S / dt))]
+    s_ee = np.array([curve.closest(log["x"][i]).s for i in idx])
+    s_target = np.array([curve.closest(log["target"][i].astype(np.float64)).s for i in idx])
+    return log["time"][idx], 1000 * (s_ee - log["s"][idx]), 1000 * (s_target - s_ee)
+
+
+def _boxes(ax, data: dict[str, np.ndarray], title: str, ylabel: str, xlabel: str = "updater, one value per run") -> None:
+    """Box plot (whiskers 5-95 %, no fliers), one box per entry, in the updater's colour (its first word)."""
     values = [v[np.isfinite(v)] for v in data.values()]
-    box = ax.boxplot(values, whis=(5, 95), showfliers=False, patch_artist=True)
+    box = ax.boxplot(values, whis=(5, 95), showfliers=False, patch_artist=True, medianprops={"color": "k"})
     ax.set_xticks(range(1, len(data) + 1), list(data))
     for patch, name in zip(box["boxes"], data):
         patch.set_facecolor(_COLOURS.get(name.split()[0].lower(), "grey"))
         patch.set_alpha(0.35 if "near" not in name else 0.7)
-    ax.set_title(title, loc="left")
-    ax.set_ylabel(unit)
+    _title(ax, title)
+    ax.set_ylabel(ylabel)
+    ax.set_xlabel(xlabel)
 
 
-def _figure5(cr_rows, runs_dir: Path, path: Path, rates, curve_name: str) -> None:
-    import matplotlib
+def _title(ax, text: str) -> None:
+    ax.set_title(text, loc="left", fontsize=10)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def _updater_handles(updaters: Sequence[str]) -> list:
+    from matplotlib.lines import Line2D
+
+    return [Line2D([], [], color=_COLOURS.get(upd, "grey"), lw=2, label=upd.upper()) for upd in updaters]
+
+
+def _trace_style(upd: str) -> dict[str, Any]:
+    """The LQT drawn thick and on top; the others thin and translucent, so their noise does not hide it."""
+    if upd == "lqt":
+        return {"lw": 1.6, "alpha": 1.0, "zorder": 3}
+    return {"lw": 0.6, "alpha": 0.4, "zorder": 2}
+
+
+def _figure5(cr_rows, runs_dir: Path, rates, curve_name: str):
+    """The Fig. 5 analogue (center reaching): a matplotlib Figure, not yet saved (:func:`_savefig`)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Patch
 
     updaters = _sorted_updaters(r["updater"] for r in cr_rows)
     curve = library.make_curve(curve_name)
-    fig = plt.figure(figsize=(15, 8.5))
-    ax_path, ax_mod, ax_ang = (fig.add_subplot(2, 3, k) for k in (1, 2, 3))
-    ax_bm, ax_ba, ax_tw = (fig.add_subplot(2, 3, k) for k in (4, 5, 6))
+    fig = _new_figure((15, 9.2))
+    (ax_path, ax_mod, ax_ang), (ax_bm, ax_ba, ax_tw) = fig.subplots(2, 3)
     mu = curve.position(np.linspace(0, curve.length, 300))
-    ax_path.plot(mu[:, 0], mu[:, 1], "k", lw=2, label=f"μ(s) ({curve_name})")
-    goal = None
+    ax_path.plot(mu[:, 0], mu[:, 1], "k", lw=2, label="μ(s)")
+    goal, seconds = None, 0.0
     mods, angs = {}, {}
     for upd in updaters:
         sel = [r for r in cr_rows if r["updater"] == upd]
@@ -324,101 +395,122 @@ def _figure5(cr_rows, runs_dir: Path, path: Path, rates, curve_name: str) -> Non
         angs[f"{upd.upper()} all"], angs[f"{upd.upper()} near EDS"] = ang, ang[near]
         log = load_log(runs_dir / f"{sel[0]['run_id']}.npz")
         goal = log["target"][0]
+        dt = float(np.median(np.diff(log["time"])))
+        force = log["force"].astype(np.float64)
+        if len(force) >= 16:  # the filter's minimum; what the rates of (d)-(e) differentiate
+            force = low_pass(force, dt, _FORCE_CUTOFF_HZ)
         part = _excerpt_near_centre(log, goal)
-        x = log["x"][part]
-        f = log["force"][part].astype(float)
+        x, f = log["x"][part], force[part]
         t = log["time"][part] - log["time"][part][0]
+        seconds = max(seconds, float(t[-1]))
+        c = _COLOURS.get(upd, "grey")
+        ax_path.plot(x[:, 0], x[:, 1], color=c, lw=1, label=upd.upper())
         inside = np.linalg.norm(x - goal, axis=1) < NEAR_EDS
-        c = _COLOURS.get(upd)
-        ax_path.plot(x[:, 0], x[:, 1], color=c, lw=1, label=f"x {upd.upper()} (6 s, user {sel[0]['user']})")
+        for ax in (ax_mod, ax_ang):
+            _shade(ax, t, inside, color=c, alpha=0.15)
         ax_mod.plot(t, np.linalg.norm(f, axis=1), color=c, lw=1, label=upd.upper())
-        # Direction of F in the plane of the arc, unwrapped (no ±π jumps), where |F| >= 1 N.
-        angle = np.unwrap(np.arctan2(f[:, 1], f[:, 0]))
-        angle = np.where(np.linalg.norm(f, axis=1) >= 1.0, angle - angle[0], np.nan)
-        ax_ang.plot(t, angle, color=c, lw=1, label=upd.upper())
-        if upd == updaters[0]:
-            for ax in (ax_mod, ax_ang):
-                _shade(ax, t, inside, label=f"EE within {NEAR_EDS * 100:.0f} cm of the goal ({upd.upper()})")
+        ax_ang.plot(t, _unwrapped_direction(f), color=c, lw=1, label=upd.upper())
     if goal is not None:
         ax_path.plot(*goal[:2], "k+", ms=12, label="goal (EDS)")
-        ax_path.add_patch(plt.Circle(goal[:2], NEAR_EDS, fill=False, ls=":", color="0.5"))
-    ax_path.set_aspect("equal")
+        ax_path.add_patch(Circle(goal[:2], NEAR_EDS, fill=False, ls=":", color="0.4"))
+    ax_path.set_aspect("equal", adjustable="datalim")
     ax_path.set_xlabel("x [m]")
     ax_path.set_ylabel("y [m]")
-    ax_path.set_title("(a) the curve, the goal and the EE near it", loc="left")
-    ax_path.legend(fontsize=7, loc="lower left")
-    ax_mod.set_title("(b) force modulus |F|", loc="left")
+    _title(ax_path, f"(a) the curve, the goal and the EE: {seconds:.0f} s of the first\nrun around its closest "
+                    f"approach (dotted: {NEAR_EDS * 100:.0f} cm of the goal)")  # fmt: skip
+    _title(ax_mod, f"(b) force modulus |F|, low-passed at {_FORCE_CUTOFF_HZ:g} Hz; shaded:\n"
+                   f"EE within {NEAR_EDS * 100:.0f} cm of the goal, in the updater's colour")  # fmt: skip
     ax_mod.set_ylabel("|F| [N]")
-    ax_ang.set_title("(c) force direction ∠F in the xy plane, unwrapped", loc="left")
+    _title(ax_ang, f"(c) force direction ∠F in the xy plane, unwrapped, drawn\nwhere |F_xy| ≥ {_MIN_FORCE_N:g} N; "
+                   "shaded as (b)")  # fmt: skip
     ax_ang.set_ylabel("∠F - ∠F(0) [rad]")
     for ax in (ax_mod, ax_ang):
-        ax.set_xlabel("t [s]")
-        ax.legend(fontsize=7)
-    _boxes(ax_bm, mods, "(d) |d|F|/dt|, all samples and near the EDS (whiskers 5-95 %)", "[N/s]")
-    _boxes(ax_ba, angs, "(e) d∠F/dt, all samples and near the EDS (whiskers 5-95 %)", "[rad/s]")
+        ax.set_xlabel("t [s], from the start of each excerpt")
+    samples = f"updater, samples (all / EE within {NEAR_EDS * 100:.0f} cm of the goal)"
+    _boxes(ax_bm, mods, "(d) rate of the force modulus, pooled runs\n(whiskers 5-95 %)", "|d|F|/dt| [N/s]", samples)
+    _boxes(ax_ba, angs, "(e) rate of the force direction, pooled runs\n(whiskers 5-95 %)", "d∠F/dt [rad/s]", samples)
     for ax in (ax_bm, ax_ba):
-        ax.tick_params(axis="x", labelsize=7)
+        ax.tick_params(axis="x", labelsize=8)
     width = 0.8 / max(len(updaters), 1)
+    n_runs = []
     for k, upd in enumerate(updaters):
         sel = [r for r in cr_rows if r["updater"] == upd]
+        n_runs.append(f"{upd.upper()} {len(sel)}")
         values = [np.mean([r[f"time_within_{mm}mm_s"] for r in sel]) for mm in NEAR_RADII_MM]
-        ax_tw.bar(np.arange(len(NEAR_RADII_MM)) + k * width, values, width, color=_COLOURS.get(upd), alpha=0.7,
-                  label=f"{upd.upper()} ({len(sel)} runs)")  # fmt: skip
-    ax_tw.set_xticks(np.arange(len(NEAR_RADII_MM)) + width * (len(updaters) - 1) / 2,
-                     [f"{mm} mm" for mm in NEAR_RADII_MM])  # fmt: skip
-    ax_tw.set_ylabel("[s per run]")
-    ax_tw.set_title("(f) time within 5, 10, 20 mm of the goal", loc="left")
-    ax_tw.legend(fontsize=8)
-    fig.tight_layout()
-    _savefig(fig, path)
+        ax_tw.bar(np.arange(len(NEAR_RADII_MM)) + k * width, values, width, color=_COLOURS.get(upd, "grey"),
+                  alpha=0.7, label=upd.upper())  # fmt: skip
+    ax_tw.set_xticks(np.arange(len(NEAR_RADII_MM)) + width * (len(updaters) - 1) / 2, [str(mm) for mm in NEAR_RADII_MM])
+    ax_tw.set_xlabel("distance to the goal [mm]")
+    ax_tw.set_ylabel("time within [s per run]")
+    _title(ax_tw, f"(f) time within 5, 10, 20 mm of the goal, mean per run\n(runs: {', '.join(n_runs)})")
+    handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters),
+               Line2D([], [], color="k", marker="+", ms=10, ls="", label="goal (the EDS)"),
+               *(Patch(color=_COLOURS.get(upd, "grey"), alpha=0.15, label=f"{upd.upper()}: EE within "
+                       f"{NEAR_EDS * 100:.0f} cm of the goal") for upd in updaters)]  # fmt: skip
+    fig.legend(handles=handles, loc="outside upper center", ncol=len(handles), frameon=False)
+    return fig
 
 
-def _figure6(tf_rows, runs_dir: Path, path: Path, curve_name: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _figure6(tf_rows, runs_dir: Path, curve_name: str):
+    """The Fig. 6 analogue (target following): a matplotlib Figure, not yet saved (:func:`_savefig`)."""
+    from matplotlib.lines import Line2D
 
     updaters = _sorted_updaters(r["updater"] for r in tf_rows)
     curve = library.make_curve(curve_name)
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8.5))
-    ax_p, ax_f, ax_h, ax_sd, ax_sdd, ax_e = axes.ravel()
+    fig = _new_figure((19, 9.2))
+    (ax_p, ax_f, ax_h, ax_e), (ax_sd, ax_sdd, ax_lag, ax_lb) = fig.subplots(2, 4)
     mu = curve.position(np.linspace(0, curve.length, 2000))
-    ax_p.plot(mu[:, 1], mu[:, 2], "k", lw=2, label=f"μ(s) ({curve_name})")
-    forces, holds, errors = {}, {}, {}
+    ax_p.plot(mu[:, 1], mu[:, 2], "k", lw=2, label="μ(s)")
+    forces, holds, errors, lags, behind_target = {}, {}, {}, {}, {}
+    span = (math.inf, -math.inf)
     for upd in updaters:
         sel = [r for r in tf_rows if r["updater"] == upd]
         first = load_log(runs_dir / f"{sel[0]['run_id']}.npz")
-        c = _COLOURS.get(upd)
-        ax_p.plot(first["x"][:, 1], first["x"][:, 2], color=c, lw=0.8, label=f"{upd.upper()} (user {sel[0]['user']})")
-        forces[upd.upper()] = np.array([r["force_N"] for r in sel])
-        holds[upd.upper()] = np.array([r["holding_force_N"] for r in sel])
-        errors[upd.upper()] = np.array([r["error_cm"] for r in sel])
-        if np.isfinite(first["s"]).all():
-            t = first["time"]
-            window = (t >= 20.0) & (t < 25.0)
-            lw = 1.6 if upd == "lqt" else 0.7
-            ax_sd.plot(t[window], first["sdot"][window], color=c, lw=lw, label=upd.upper(), zorder=3 if upd == "lqt" else 2)
-            ax_sdd.plot(t[window], first["sddot"][window], color=c, lw=lw, label=upd.upper(),
-                        zorder=3 if upd == "lqt" else 2)  # fmt: skip
-    ax_p.set_aspect("equal")
+        c = _COLOURS.get(upd, "grey")
+        ax_p.plot(first["x"][:, 1], first["x"][:, 2], color=c, lw=0.8, label=upd.upper())
+        forces[upd.upper()] = np.array([r["force_N"] for r in sel], dtype=float)
+        holds[upd.upper()] = np.array([r["holding_force_N"] for r in sel], dtype=float)
+        errors[upd.upper()] = np.array([r["error_cm"] for r in sel], dtype=float)
+        t = first["time"]
+        if len(t) < 2:  # a run ended by a failure at its start: nothing to draw over time
+            continue
+        window = _middle_window(t)
+        span = (min(span[0], float(t[window][0])), max(span[1], float(t[window][-1])))
+        t_lag, lag, target_lag = _phase_lag(first, curve, window)
+        behind_target[upd.upper()] = float(np.mean(target_lag))
+        if not np.isfinite(first["s"]).all():  # GC: no phase
+            continue
+        lags[upd.upper()] = np.array([np.nan if r.get("phase_lag_mm") is None else r["phase_lag_mm"] for r in sel],
+                                     dtype=float)  # fmt: skip
+        style = _trace_style(upd)
+        ax_sd.plot(t[window], first["sdot"][window], color=c, label=upd.upper(), **style)
+        ax_sdd.plot(t[window], first["sddot"][window], color=c, label=upd.upper(), **style)
+        ax_lag.plot(t_lag, lag, color=c, label=upd.upper(), **{**style, "lw": style["lw"] + 0.4})
+    ax_p.set_aspect("equal", adjustable="datalim")
     ax_p.set_xlabel("y [m]")
     ax_p.set_ylabel("z [m]")
-    ax_p.set_title("(a) EE paths against the curve", loc="left")
-    ax_p.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=3)
-    _boxes(ax_f, forces, "(b) ‖F‖, per run", "[N]")
-    _boxes(ax_h, holds, "(c) holding force ‖F‖ - |F_τ|, per run", "[N]")
-    _boxes(ax_e, errors, "(f) tracking error ‖e‖, per run", "[cm]")
-    ax_sd.set_title("(d) ṡ, t = 20-25 s", loc="left")
+    _title(ax_p, "(a) EE paths against the curve,\nthe first run of each updater")
+    _boxes(ax_f, forces, "(b) force ‖F‖, mean per run", "‖F‖ [N]")
+    _boxes(ax_h, holds, "(c) holding force ‖F‖ - |F_τ|,\nmean per run", "‖F‖ - |F_τ| [N]")
+    _boxes(ax_e, errors, "(d) tracking error ‖e‖ to the target,\nmean per run", "‖e‖ [cm]")
+    window_txt = f"t = {span[0]:.1f}-{span[1]:.1f} s" if np.isfinite(span[0]) else "no run"
+    _title(ax_sd, f"(e) phase rate ṡ, {window_txt} of the first run\n(the LQT drawn on top)")
     ax_sd.set_ylabel("ṡ [m/s]")
-    ax_sdd.set_title("(e) s̈, t = 20-25 s (symmetric log)", loc="left")
+    _title(ax_sdd, f"(f) phase acceleration s̈, {window_txt}\n(symmetric log; the LQT drawn on top)")
     ax_sdd.set_ylabel("s̈ [m/s²]")
     ax_sdd.set_yscale("symlog", linthresh=0.1)
-    for ax in (ax_sd, ax_sdd):
+    behind = ", ".join(f"{u} {v:.0f}" for u, v in behind_target.items() if np.isfinite(v))
+    _title(ax_lag, f"(g) phase lag behind the EE, s*(x) - s, {window_txt}\n(the EE trails the target by "
+                   f"{behind} mm)")  # fmt: skip
+    ax_lag.set_ylabel("s*(x) - s [mm]")
+    ax_lag.axhline(0.0, color="0.6", lw=0.8, zorder=1)
+    for ax in (ax_sd, ax_sdd, ax_lag):
         ax.set_xlabel("t [s]")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    _savefig(fig, path)
+    _boxes(ax_lb, lags, "(h) phase lag behind the EE, mean per run\n(> 0: the phase trails the EE)", "s*(x) - s [mm]")
+    ax_lb.axhline(0.0, color="0.6", lw=0.8, zorder=1)
+    handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters)]
+    fig.legend(handles=handles, loc="outside upper center", ncol=len(handles), frameon=False)
+    return fig
 
 
 # ----------------------------------------------------------------- report
@@ -591,10 +683,10 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
             tf_rows = [r for r in by_kind[k] if r["task"] == "target_following"]
             if cr_rows:
                 figure_names.append((f"Fig. 5 analogue ({k})", f"fig5_center_reaching{suffix}.png"))
-                _figure5(cr_rows, runs_dir, out / figure_names[-1][1], rates[k], settings["curves"]["center_reaching"])
+                _savefig(_figure5(cr_rows, runs_dir, rates[k], settings["curves"]["center_reaching"]), out / figure_names[-1][1])
             if tf_rows:
                 figure_names.append((f"Fig. 6 analogue ({k})", f"fig6_target_following{suffix}.png"))
-                _figure6(tf_rows, runs_dir, out / figure_names[-1][1], settings["curves"]["target_following"])
+                _savefig(_figure6(tf_rows, runs_dir, settings["curves"]["target_following"]), out / figure_names[-1][1])
     lines = [f"# Phase-updater comparison — protocol `{protocol}`, seed {seed}", ""]
     lines += [f"Simulated Panda under admittance guidance; operators: {', '.join(kinds)} (scripted: "
               "`baselines.scripted`; ppo: `baselines.ppo`), the same operators for every updater.", ""]  # fmt: skip
