@@ -11,9 +11,12 @@ environments of a simulated Panda under admittance guidance
 >>> env = gym.make("vf_envs/TargetFollowing-v0", updater="lqt")   # doctest: +SKIP
 
 A task of your own is a :class:`vf_envs.envs.Task` subclass passed to
-:func:`register_task` (docs/design.md §4).
+:func:`register_task` (docs/design.md §4); a phase updater of your own is
+checked against the built-in updaters' contract by
+:func:`vf_envs.testing.check_updater`.
 """
 
+import vf_envs._numba_cache  # noqa: F401 - first: the kernels' cache stamp covers every kernel file
 from vf_envs.errors import VFError
 from vf_envs.registration import ENV_IDS, TASK_ENV_IDS, env_id, register_task
 

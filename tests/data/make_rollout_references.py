@@ -18,7 +18,7 @@ import numpy as np
 
 import vf_envs  # noqa: F401
 from vf_envs._io import atomic_write
-from vf_envs.phase import available_updaters
+from vf_envs.phase import available_updaters, make_updater
 from vf_envs.registration import ENV_IDS
 
 #: Agent steps per rollout (20 ms each: 5 s).
@@ -42,8 +42,12 @@ def actions(seed: int, steps: int = STEPS) -> np.ndarray:
 
 
 def cases() -> list[tuple[str, str]]:
-    """(env id, updater) pairs: every registered env and every updater, GC included."""
-    return [(env_id, upd) for env_id in ENV_IDS for upd in available_updaters()]
+    """(env id, updater) pairs: every registered env and every updater of the package, GC included.
+
+    Updaters registered by other test modules (defined in ``tests``) have no reference.
+    """
+    own = [u for u in available_updaters() if type(make_updater(u)).__module__.startswith("vf_envs.")]
+    return [(env_id, upd) for env_id in ENV_IDS for upd in own]
 
 
 def rollout(env_id: str, updater: str, seed: int = 0) -> dict[str, np.ndarray]:

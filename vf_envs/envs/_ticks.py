@@ -61,7 +61,7 @@ REC_X, REC_XDOT, REC_X_TRUE, REC_FORCE, REC_HAND, REC_MU, REC_MU_HAT, REC_MU_HAT
 N_REC = 10
 
 
-@nb.njit(cache=False, nogil=True)
+@nb.njit(cache=True, nogil=True)
 def _clamp_phase(phase, s, sdot, sddot, length, first):  # pragma: no cover - compiled
     """The base class's end rule (``PhaseUpdater._clamped``) into phase[first:first + 3]; False if not finite."""
     if not (np.isfinite(s) and np.isfinite(sdot) and np.isfinite(sddot)):
@@ -76,7 +76,7 @@ def _clamp_phase(phase, s, sdot, sddot, length, first):  # pragma: no cover - co
     return True
 
 
-@nb.njit(cache=False, nogil=True)
+@nb.njit(cache=True, nogil=True)
 def _update(kernel, breaks, c0, c1, c2, kparams, phase, x, xd, dt, length, buf):  # pragma: no cover - compiled
     """One compiled update of the updater's state phase[0:3] (GN as GaussNewtonUpdater.advance, VM as eq. 20)."""
     s, sd = phase[P_S], phase[P_SD]
@@ -97,7 +97,7 @@ def _update(kernel, breaks, c0, c1, c2, kparams, phase, x, xd, dt, length, buf):
     return _clamp_phase(phase, s_new, sdot, sddot, length, P_S)
 
 
-@nb.njit(cache=False, nogil=True)
+@nb.njit(cache=True, nogil=True)
 def _propagate(model, phase, tau, length):  # pragma: no cover - compiled
     """The phase ``tau`` after the last update into phase[4:7] (PhaseUpdater.propagate / LQTUpdater.propagate)."""
     s, sd, sdd, j = phase[P_S], phase[P_SD], phase[P_SDD], phase[P_JERK]
@@ -116,7 +116,7 @@ def _propagate(model, phase, tau, length):  # pragma: no cover - compiled
     return _clamp_phase(phase, s_new, sd_new, sdd_new, length, P_CUR_S)
 
 
-@nb.njit(cache=False, nogil=True)
+@nb.njit(cache=True, nogil=True)
 def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0, c1, c2,  # noqa: C901
               qpos, qvel, site_x, site_rot, xipos, qfrc_bias, sensordata, ft_rot, handle_weight, ctrl, wrench,
               jac, jminv, jac_com, extra_weight, truth, meas, enc_state, q_meas, qd_meas, force, ft_noise,

@@ -51,7 +51,7 @@ def raw_real_time_factor(env: VirtualFixtureEnv, steps: int) -> float:
     return steps * m.opt.timestep / (time.perf_counter() - t0)
 
 
-@nb.njit(cache=False, nogil=True)
+@nb.njit(cache=True, nogil=True)
 def _physics_ticks(m, d, n, jacobians, jac, jminv, site, ctrl, bias):  # pragma: no cover - compiled
     """``n`` physics ticks from compiled code: mj_step1, (the EE Jacobians,) bias torques, mj_step2."""
     for _ in range(n):

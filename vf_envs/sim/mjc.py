@@ -1,55 +1,54 @@
 """MuJoCo's C functions for compiled code: the loop of physics ticks without a return to Python per tick.
 
-numba calls a ``ctypes`` function directly; the pointers (``mjModel*``,
-``mjData*``, array data) are passed as ``size_t`` addresses
-(``model._address``, ``data._address``, ``array.ctypes.data``). The library is
-the one the ``mujoco`` bindings load (``libmujoco`` in the package directory),
-so the same ``mjModel``/``mjData`` are shared. Signatures from
-``mujoco/include/mujoco/mujoco.h`` (MuJoCo >= 3.10: ``mj_solveM(m, d, x, y, n)``).
+numba calls each function by its symbol name (``numba.types.ExternalFunction``)
+in the MuJoCo library that the ``mujoco`` bindings load (``libmujoco`` in the
+package directory, made visible to numba's linker with
+``llvmlite.binding.load_library_permanently``), so the same ``mjModel`` and
+``mjData`` are shared. The pointers (``mjModel*``, ``mjData*``, array data)
+are passed as ``size_t`` addresses (``model._address``, ``data._address``,
+``array.ctypes.data``). Signatures from ``mujoco/include/mujoco/mujoco.h``
+(MuJoCo >= 3.10: ``mj_solveM(m, d, x, y, n)``).
 
-The addresses are those of this process: compiled functions that call these
-must not be cached on disk (``cache=False``; they compile in a few seconds on
-first use).
+Calls by name, not by a ``ctypes`` function's address, keep the compiled
+code free of this process's addresses, so the functions that call these are
+cached on disk like the others (``cache=True``): the tick loop compiles once
+per installation, not in every process (BENCHMARKS.md, "First run").
 """
 
 from __future__ import annotations
 
-import ctypes
 import glob
 import os
 
+import llvmlite.binding as llvm
 import mujoco
+from numba import types
 
-__all__ = ["mj_jacBodyCom", "mj_jacSite", "mj_solveM", "mj_step1", "mj_step2"]
+__all__ = ["LIBRARY", "mj_jacBodyCom", "mj_jacSite", "mj_solveM", "mj_step1", "mj_step2"]
 
 
-def _library() -> ctypes.CDLL:
+def _library() -> str:
     folder = os.path.dirname(mujoco.__file__)
     found = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")) + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
                    + glob.glob(os.path.join(folder, "mujoco.dll")))  # fmt: skip
     if not found:
         raise ImportError(f"no MuJoCo shared library next to the bindings in {folder}")
-    return ctypes.CDLL(found[0])
+    return found[0]
 
 
-_LIB = _library()
-_PTR = ctypes.c_size_t
+#: The MuJoCo shared library whose symbols the compiled code calls.
+LIBRARY = _library()
+llvm.load_library_permanently(LIBRARY)
 
-
-def _fn(name: str, *argtypes) -> ctypes._CFuncPtr:
-    fn = getattr(_LIB, name)
-    fn.argtypes = list(argtypes)
-    fn.restype = None
-    return fn
-
+_PTR = types.uintp
 
 #: void mj_step1(const mjModel* m, mjData* d)
-mj_step1 = _fn("mj_step1", _PTR, _PTR)
+mj_step1 = types.ExternalFunction("mj_step1", types.void(_PTR, _PTR))
 #: void mj_step2(const mjModel* m, mjData* d)
-mj_step2 = _fn("mj_step2", _PTR, _PTR)
+mj_step2 = types.ExternalFunction("mj_step2", types.void(_PTR, _PTR))
 #: void mj_jacSite(const mjModel* m, const mjData* d, mjtNum* jacp, mjtNum* jacr, int site)
-mj_jacSite = _fn("mj_jacSite", _PTR, _PTR, _PTR, _PTR, ctypes.c_int)
+mj_jacSite = types.ExternalFunction("mj_jacSite", types.void(_PTR, _PTR, _PTR, _PTR, types.intc))
 #: void mj_jacBodyCom(const mjModel* m, const mjData* d, mjtNum* jacp, mjtNum* jacr, int body)
-mj_jacBodyCom = _fn("mj_jacBodyCom", _PTR, _PTR, _PTR, _PTR, ctypes.c_int)
+mj_jacBodyCom = types.ExternalFunction("mj_jacBodyCom", types.void(_PTR, _PTR, _PTR, _PTR, types.intc))
 #: void mj_solveM(const mjModel* m, mjData* d, mjtNum* x, const mjtNum* y, int n)
-mj_solveM = _fn("mj_solveM", _PTR, _PTR, _PTR, _PTR, ctypes.c_int)
+mj_solveM = types.ExternalFunction("mj_solveM", types.void(_PTR, _PTR, _PTR, _PTR, types.intc))
