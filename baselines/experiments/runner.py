@@ -270,6 +270,46 @@ def _work(spec: RunSpec, population_seed: int | None, n_users: int, runs_dir: st
     return row
 
 
+#: [s] Simulated time of a warm-up run (:func:`warm_up`): two agent steps.
+WARM_UP_SECONDS = 0.04
+#: [s] A warm-up run faster than this found the kernels cached: the other warm-ups are skipped.
+WARM_CACHE_SECONDS = 2.0
+
+
+def warm_up(pending: Sequence[RunSpec], population_seed: int | None, n_users: int, progress: bool) -> float:
+    """Compile the kernels in this process before the sweep's workers start; return the seconds it took.
+
+    numba compiles the simulation's kernels on their first use after an
+    install or an edit of a kernel file (20-40 s) and caches them on disk
+    (vf_envs._numba_cache); the workers then load them in about a second.
+    Without this step every worker compiled the same kernels at once and the
+    progress bar's first ETA counted the compile time as run time. One short
+    run of each (task, updater, operator) of the sweep; if the first is fast
+    the cache was warm and the rest are skipped.
+    """
+    combos: dict[tuple[str, str, str], RunSpec] = {}
+    for spec in pending:
+        combos.setdefault((spec.task, spec.updater, spec.operator), spec)
+    if not combos:
+        return 0.0
+    items: Any = list(combos.values())
+    if progress:
+        from tqdm.auto import tqdm
+
+        items = tqdm(items, desc="compiling the kernels (first run after an install or an edit, then cached)",
+                     unit="env", leave=False, dynamic_ncols=True)  # fmt: skip
+    start = time.perf_counter()
+    for k, spec in enumerate(items):
+        t0 = time.perf_counter()
+        execute_run(dataclasses.replace(spec, duration=WARM_UP_SECONDS), _population_seed(spec, population_seed),
+                    n_users)  # fmt: skip
+        if k == 0 and time.perf_counter() - t0 < WARM_CACHE_SECONDS:
+            break
+    if progress:
+        items.close()
+    return time.perf_counter() - start
+
+
 #: [s] the shortest time between two rewrites of results.csv during a sweep (it is always written at the end).
 TABLE_PERIOD = 5.0
 
@@ -415,6 +455,8 @@ def run_sweep(
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
         raise VFError(f"workers must be >= 1, got {workers}")
+    if backend == "local" and pending:  # Ray's workers may be other machines, with caches of their own
+        warm_up(pending, population_seed, n_users, progress)
     bar = None
     if progress:
         from tqdm.auto import tqdm

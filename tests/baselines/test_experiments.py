@@ -175,3 +175,19 @@ def test_report_settings_name_each_choice():
     assert off["lqt_x_prediction"] == {"target_following": "hold", "center_reaching": "hold"}
     assert off["curves"] == {"target_following": "monitor_path", "center_reaching": "arc"}
     assert off["reference"] == "static"
+
+
+def test_warm_up_runs_each_combination_once_unless_the_first_finds_the_cache_warm(monkeypatch):
+    from baselines.experiments import runner
+
+    calls = []
+    monkeypatch.setattr(runner, "execute_run", lambda spec, seed, n: calls.append(spec))
+    specs = [RunSpec("center_reaching", u, k, "dominant", 0, k, 30.0) for u in ("gn", "lqt") for k in range(3)]
+    monkeypatch.setattr(runner, "WARM_CACHE_SECONDS", 0.0)  # "slow": every combination compiles
+    runner.warm_up(specs, None, 10, progress=False)
+    assert [(c.task, c.updater) for c in calls] == [("center_reaching", "gn"), ("center_reaching", "lqt")]
+    assert all(c.duration == runner.WARM_UP_SECONDS for c in calls)
+    calls.clear()
+    monkeypatch.setattr(runner, "WARM_CACHE_SECONDS", 1e9)  # "fast": the cache was warm
+    runner.warm_up(specs, None, 10, progress=False)
+    assert len(calls) == 1
