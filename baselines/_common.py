@@ -14,7 +14,20 @@ import numpy as np
 from vf_envs import VFError
 from vf_envs.envs.observation import OBS
 
-__all__ = ["OneLineParser", "deliver_ctrl_c_from_callbacks", "die_with_parent", "observation_batch", "package_versions"]
+__all__ = ["OneLineParser", "cli_logging", "deliver_ctrl_c_from_callbacks", "die_with_parent", "observation_batch",
+           "package_versions"]
+
+
+def cli_logging(prog: str, level: int | None = None) -> None:
+    """For a command-line tool: the library's log records (``logging``) on stderr as ``prog: message``.
+
+    The library logs and never prints; the tools print their own output and
+    show the library's warnings (and, with ``level=logging.INFO``, its notes).
+    """
+    import logging
+
+    logging.basicConfig(level=logging.WARNING if level is None else level, format=f"{prog}: %(message)s",
+                        stream=sys.stderr)  # fmt: skip
 
 
 def _interrupt_main_soon() -> None:

@@ -56,7 +56,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines._common import OneLineParser, deliver_ctrl_c_from_callbacks, die_with_parent, observation_batch, package_versions
+from baselines._common import (
+    OneLineParser,
+    cli_logging,
+    deliver_ctrl_c_from_callbacks,
+    die_with_parent,
+    observation_batch,
+    package_versions,
+)
 from vf_envs import VFError
 from vf_envs._io import atomic_write
 from vf_envs._validation import nonnegative_float, positive_float
@@ -933,6 +940,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     deliver_ctrl_c_from_callbacks()
+    cli_logging("vf-train")
     try:
         from vf_envs.phase import available_updaters
 

@@ -320,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     import sys
     import time
 
-    from baselines._common import deliver_ctrl_c_from_callbacks
+    from baselines._common import cli_logging, deliver_ctrl_c_from_callbacks
     from baselines.experiments.cli import check_backend_arguments
     from baselines.experiments.protocol import PROTOCOLS, parse_updaters
     from baselines.experiments.report import _versions
@@ -328,6 +328,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     deliver_ctrl_c_from_callbacks()
+    cli_logging("vf-atlas")
     try:
         if args.axis and args.grid:
             raise VFError("give the grid as --axis options or as --grid FILE, not both")

@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from baselines._common import OneLineParser, deliver_ctrl_c_from_callbacks
+from baselines._common import OneLineParser, cli_logging, deliver_ctrl_c_from_callbacks
 from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, PROTOCOLS, SETTINGS, parse_updaters
 from baselines.experiments.report import mark_stale, write_report
 from baselines.experiments.runner import BACKENDS, load_results, report_settings, run_sweep
@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     deliver_ctrl_c_from_callbacks()
+    cli_logging("vf-report")
     try:
         for module in args.imports:
             try:

@@ -20,10 +20,10 @@ import hashlib
 import importlib
 import io
 import json
+import logging
 import math
 import multiprocessing
 import os
-import sys
 import time
 import zipfile
 from collections.abc import Callable, Sequence
@@ -45,6 +45,8 @@ from vf_envs.curves import library
 from vf_envs.envs.task_metrics import DSJ_WINDOW, NEAR_EDS, NEAR_RADII_MM, REACHED, reach_minima  # re-exported
 from vf_envs.envs.tasks import make_task
 from vf_envs.registration import env_id
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["DSJ_WINDOW", "LOG_FIELDS", "NEAR_EDS", "ROW_KEYS", "check_run", "NEAR_RADII_MM", "REACHED", "execute_run", "load_log",
            "load_results", "reach_minima", "run_metrics", "run_sweep"]
@@ -392,8 +394,7 @@ def load_results(out: str | os.PathLike[str], heal: bool = False) -> list[dict[s
             for part in (path, path.with_suffix(".npz")):
                 if part.exists():
                     os.replace(part, part.with_name(part.name + ".corrupt"))
-            print(f"vf-report: run {path.stem} was damaged ({problem}); moved aside as *.corrupt and redone",
-                  file=sys.stderr)  # fmt: skip
+            _log.warning("run %s was damaged (%s); moved aside as *.corrupt and redone", path.stem, problem)
     return sorted(rows, key=lambda r: r["run_id"])
 
 

@@ -1,6 +1,7 @@
 """Damaged run files are found, moved aside and redone; an unfinished sweep's report says it is stale."""
 
 import json
+import logging
 
 import numpy as np
 
@@ -21,7 +22,7 @@ def _numbers(rows):
     return {r["run_id"]: {k: v for k, v in r.items() if k not in VOLATILE} for r in rows}
 
 
-def test_each_kind_of_damage_is_redone_to_the_same_numbers(tmp_path, capsys):
+def test_each_kind_of_damage_is_redone_to_the_same_numbers(tmp_path, caplog):
     specs = _specs()
     assert len(specs) >= 4
     clean = _numbers(run_sweep(specs, tmp_path, 0, workers=1, progress=False))
@@ -42,10 +43,11 @@ def test_each_kind_of_damage_is_redone_to_the_same_numbers(tmp_path, capsys):
     (runs / f"{ids[3]}.json").write_text(json.dumps(row))
     for k, reason in zip(ids[:4], ("does not", "not readable", "lacks", "checksum")):
         assert reason in check_run(runs / f"{k}.json")[1]
-    capsys.readouterr()
-    healed = _numbers(run_sweep(specs, tmp_path, 0, workers=1, progress=False))
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 4 and all("was damaged" in line and "redone" in line for line in err)
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="baselines.experiments.runner"):
+        healed = _numbers(run_sweep(specs, tmp_path, 0, workers=1, progress=False))
+    notes = [r.getMessage() for r in caplog.records if r.name == "baselines.experiments.runner"]
+    assert len(notes) == 4 and all("was damaged" in note and "redone" in note for note in notes), notes
     assert healed == clean
     for k in ids[:4]:
         assert (runs / f"{k}.json.corrupt").exists() or (runs / f"{k}.npz.corrupt").exists()
@@ -87,3 +89,19 @@ def test_an_interrupted_sweep_leaves_a_table_of_every_finished_run(tmp_path):
     with open(tmp_path / "results.csv", newline="") as fh:
         table = list(csv.DictReader(fh))
     assert [r["run_id"] for r in table] == [r["run_id"] for r in load_results(tmp_path)] and len(table) == 1
+
+
+def test_vf_report_shows_the_librarys_warning_with_its_name(tmp_path):
+    """The library logs; the command-line tool puts its warnings on stderr as 'vf-report: ...'."""
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "baselines.experiments.cli", "--out", str(tmp_path), "--users", "1", "--duration",
+           "0.5", "--workers", "1", "--no-progress", "--no-figures", "--tasks", "target_following",
+           "--updaters", "gc"]  # fmt: skip
+    assert subprocess.run(cmd, capture_output=True, text=True, timeout=300).returncode == 0
+    (victim,) = (tmp_path / "runs").glob("*.json")
+    victim.write_bytes(b"\x00")
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert f"vf-report: run {victim.stem} was damaged" in done.stderr
