@@ -52,7 +52,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("reports/latest"), help="output directory (default reports/latest)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--updaters", default=",".join(ALL_UPDATERS),
-                   help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: each task's own)")  # fmt: skip
+                   help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: each task's own: gn,lqt in "
+                   "center reaching, gn,lqt,vm,gc in target following); an updater of your own (--import) runs on "
+                   "every task")  # fmt: skip
     p.add_argument("--operator", default="scripted", choices=("scripted", "ppo", "both"),
                    help="simulated users: scripted human models, shipped PPO policies, or both (default scripted)")  # fmt: skip
     p.add_argument("--reference", default="relative", choices=SETTINGS["reference"],

@@ -18,6 +18,7 @@ the protocol sets one.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from vf_envs import VFError
@@ -64,9 +65,22 @@ def parse_updaters(text: str, option: str = "--updaters") -> tuple[str, ...]:
     return updaters
 
 
-def task_updaters(task: str) -> tuple[str, ...]:
-    """The updaters a sweep compares on ``task`` (the paper: GN and LQT in center reaching, all four in following)."""
-    return tuple(make_task(task).updaters)
+def task_updaters(task: str, updaters: Sequence[str] | None = None) -> tuple[str, ...]:
+    """The updaters a sweep compares on ``task``.
+
+    ``updaters`` None: the task's own (the paper: GN and LQT in center
+    reaching, all four in following). A list: the task's own that it names,
+    in the task's order, then every updater of one's own that it names (one
+    registered outside :mod:`vf_envs`, e.g. by ``vf-report --import``): those
+    run on every task.
+    """
+    own = tuple(make_task(task).updaters)
+    if updaters is None:
+        return own
+    from vf_envs.phase.registry import get_updater_class
+
+    yours = [u for u in updaters if u not in own and not get_updater_class(u).__module__.startswith("vf_envs.")]
+    return tuple(u for u in own if u in updaters) + tuple(dict.fromkeys(yours))
 
 
 @dataclass(frozen=True, order=True)
@@ -182,9 +196,7 @@ class Protocol:
         specs = []
         for index, task in enumerate(self.tasks):
             users, duration, hands = self.plan(task, population)
-            for updater in task_updaters(task):
-                if updaters is not None and updater not in updaters:
-                    continue
+            for updater in task_updaters(task, updaters):
                 for user in users:
                     for h, hand in enumerate(hands):
                         for rep in range(self.repetitions):

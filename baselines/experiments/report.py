@@ -273,6 +273,10 @@ _MIN_FORCE_N = 1.0
 _WINDOW_S, _LAG_PERIOD_S = 5.0, 0.04
 
 
+#: Entries per row of a figure's legend (more updaters wrap onto a second row rather than off the figure).
+LEGEND_COLUMNS = 6
+
+
 def _savefig(fig, path: Path) -> None:
     import matplotlib.pyplot as plt
 
@@ -447,7 +451,7 @@ def _figure5(cr_rows, runs_dir: Path, rates, curve_name: str):
                Line2D([], [], color="k", marker="+", ms=10, ls="", label="goal (the EDS)"),
                *(Patch(color=_COLOURS.get(upd, "grey"), alpha=0.15, label=f"{upd.upper()}: EE within "
                        f"{NEAR_EDS * 100:.0f} cm of the goal") for upd in updaters)]  # fmt: skip
-    fig.legend(handles=handles, loc="outside upper center", ncol=len(handles), frameon=False)
+    fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False)
     return fig
 
 
@@ -509,7 +513,7 @@ def _figure6(tf_rows, runs_dir: Path, curve_name: str):
     _boxes(ax_lb, lags, "(h) phase lag behind the EE, mean per run\n(> 0: the phase trails the EE)", "s*(x) - s [mm]")
     ax_lb.axhline(0.0, color="0.6", lw=0.8, zorder=1)
     handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters)]
-    fig.legend(handles=handles, loc="outside upper center", ncol=len(handles), frameon=False)
+    fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False)
     return fig
 
 

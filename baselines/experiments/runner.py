@@ -262,6 +262,15 @@ def _import_all(modules: Sequence[str]) -> None:
         importlib.import_module(module)
 
 
+def _extension_modules(pending: Sequence[RunSpec]) -> list[str]:
+    """The modules that registered the sweep's tasks and updaters (a spawned worker knows only the built-in ones)."""
+    from vf_envs.phase.registry import get_updater_class
+
+    modules = {type(make_task(s.task)).__module__ for s in pending} | {get_updater_class(s.updater).__module__
+                                                                       for s in pending}  # fmt: skip
+    return sorted(m for m in modules if m != "__main__" and not m.startswith("vf_envs."))
+
+
 def _population_seed(spec: RunSpec, population_seed: int | None) -> int:
     return spec.seed // 100_000 if population_seed is None else population_seed
 
@@ -344,7 +353,7 @@ def _run_ray(pending: Sequence[RunSpec], population_seed: int | None, n_users: i
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-        modules = sorted({type(make_task(s.task)).__module__ for s in pending} - {"__main__"})
+        modules = _extension_modules(pending)
         refs = {remote.remote(spec, _population_seed(spec, population_seed), n_users, modules): spec for spec in pending}
         while refs:
             done, _ = ray.wait(list(refs), num_returns=1)
@@ -502,8 +511,7 @@ def run_sweep(
                 finished(row)
         else:
             ctx = multiprocessing.get_context("spawn")
-            # A spawned worker knows the built-in tasks; it imports the modules that registered any others.
-            modules = sorted({type(make_task(s.task)).__module__ for s in pending} - {"__main__"})
+            modules = _extension_modules(pending)
             with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx, initializer=_import_all,
                                      initargs=(modules,)) as pool:  # fmt: skip
                 futures = {pool.submit(_work, s, population_seed, n_users, str(runs_dir)): s for s in pending}

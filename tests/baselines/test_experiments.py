@@ -191,3 +191,36 @@ def test_warm_up_runs_each_combination_once_unless_the_first_finds_the_cache_war
     monkeypatch.setattr(runner, "WARM_CACHE_SECONDS", 1e9)  # "fast": the cache was warm
     runner.warm_up(specs, None, 10, progress=False)
     assert len(calls) == 1
+
+
+def test_an_updater_of_ones_own_runs_on_every_task_and_the_built_in_list_stays_the_tasks(monkeypatch):
+    from vf_envs.phase import registry
+    from vf_envs.phase.gauss_newton import GaussNewtonUpdater
+
+    mine = type("Mine", (GaussNewtonUpdater,), {"__module__": "my_lab.updaters"})
+    monkeypatch.setitem(registry._REGISTRY, "mine", mine)
+    population = sample_population(0, n=PROTOCOLS["quick"].n_users)
+    specs = PROTOCOLS["quick"].runs(population, 0, ("gn", "vm", "mine"))
+    pairs = {(s.task, s.updater) for s in specs}
+    assert pairs == {("center_reaching", "gn"), ("center_reaching", "mine"), ("target_following", "gn"),
+                     ("target_following", "vm"), ("target_following", "mine")}  # fmt: skip
+    default = {(s.task, s.updater) for s in PROTOCOLS["quick"].runs(population, 0, None)}
+    assert default == {(s.task, s.updater) for s in PROTOCOLS["quick"].runs(population, 0, registry.available_updaters())
+                       if s.updater != "mine"}  # fmt: skip
+
+
+def test_vf_report_imports_an_updater_of_ones_own_in_its_workers(tmp_path):
+    (tmp_path / "my_updaters.py").write_text(
+        "from vf_envs.phase import register_updater\n"
+        "from vf_envs.phase.gauss_newton import GaussNewtonUpdater\n\n\n"
+        "@register_updater('my_gn')\nclass MyGN(GaussNewtonUpdater):\n    pass\n"
+    )
+    env = {**__import__("os").environ, "PYTHONPATH": str(tmp_path)}
+    cmd = [sys.executable, "-m", "baselines.experiments.cli", "--import", "my_updaters", "--updaters", "gn,my_gn",
+           "--tasks", "target_following", "--users", "2", "--duration", "0.5", "--workers", "2", "--out",
+           str(tmp_path / "out"), "--no-progress", "--no-figures"]  # fmt: skip
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode == 0, done.stderr
+    with open(tmp_path / "out" / "results.csv") as fh:
+        updaters = sorted(row["updater"] for row in csv.DictReader(fh))
+    assert updaters == ["gn", "gn", "my_gn", "my_gn"]
