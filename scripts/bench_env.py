@@ -31,6 +31,7 @@ from baselines.profiles import sample_population  # noqa: E402
 from baselines.scripted import make_scripted_operator  # noqa: E402
 from vf_envs._io import atomic_write  # noqa: E402
 from vf_envs.envs.benchmark import physics_tick_cost, raw_real_time_factor, real_time_factor  # noqa: E402
+from vf_envs.phase import available_updaters  # noqa: E402
 
 
 def _profile(env_id: str, args: argparse.Namespace) -> dict[str, float]:
@@ -62,17 +63,25 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("reports/bench_env.json"))
     parser.add_argument("--steps", type=int, default=250, help="agent steps per measurement (20 ms each)")
     parser.add_argument("--repeats", type=int, default=3, help="repetitions (medians are reported)")
-    parser.add_argument("--updaters", default="gn,lqt,vm,gc")
+    parser.add_argument("--updaters", default="gn,lqt,vm,gc", help="comma-separated names (default gn,lqt,vm,gc)")
     parser.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
     args = parser.parse_args(argv)
     if args.steps < 10 or args.repeats < 1:
         parser.error("--steps must be >= 10 and --repeats >= 1")
+    updaters = [u.strip() for u in args.updaters.split(",") if u.strip()]
+    unknown = sorted(set(updaters) - set(available_updaters()))
+    if not updaters or unknown:
+        parser.error(f"--updaters: {'unknown ' + ', '.join(unknown) if unknown else 'none given'}; "
+                     f"available: {', '.join(available_updaters())}")  # fmt: skip
     if args.cpu >= 0 and hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {args.cpu})
+        try:
+            os.sched_setaffinity(0, {args.cpu})
+        except OSError as exc:
+            parser.error(f"--cpu {args.cpu}: {exc.strerror} (cores {sorted(os.sched_getaffinity(0))}; -1: no pinning)")
     rows = []
     for env_id in vf_envs.ENV_IDS:
-        for updater in args.updaters.split(","):
-            env = gym.make(env_id, updater=updater.strip()).unwrapped
+        for updater in updaters:
+            env = gym.make(env_id, updater=updater).unwrapped
             real_time_factor(env, 20)  # warm-up (compilation, caches)
             env_rtf, raw_rtf = [], []
             for _ in range(args.repeats):  # interleaved, so machine noise hits both alike

@@ -51,7 +51,10 @@ def main(argv=None) -> int:
     if args.max_updates < 10:
         parser.error("--max-updates must be >= 10")
     if args.cpu >= 0 and hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {args.cpu})
+        try:
+            os.sched_setaffinity(0, {args.cpu})
+        except OSError as exc:
+            parser.error(f"--cpu {args.cpu}: {exc.strerror} (cores {sorted(os.sched_getaffinity(0))}; -1: no pinning)")
 
     rows = []
     for curve_name, (task, speed) in CURVES.items():

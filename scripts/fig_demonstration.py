@@ -49,6 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--goal-fraction", type=float, default=0.5, help="chosen point, as a fraction of L")
     parser.add_argument("--out", type=Path, default=Path("reports/fig_demonstration.png"), help="output PNG")
     args = parser.parse_args(argv)
+    if not 0.0 <= args.goal_fraction <= 1.0:
+        parser.error(f"--goal-fraction must be within 0-1, got {args.goal_fraction:g}")
     truth = None
     try:
         if args.demo is not None:

@@ -27,10 +27,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dts", default="0.01,0.005,0.002,0.001", help="LQT periods Δt [s], comma-separated")
     parser.add_argument("--horizons", default="25,50,100", help="window lengths T_W, comma-separated")
     args = parser.parse_args(argv)
+    if not 0 < args.speed < float("inf"):
+        parser.error(f"--speed must be > 0, got {args.speed:g}")
     try:
         dts = [float(v) for v in args.dts.split(",") if v]
         horizons = [int(v) for v in args.horizons.split(",") if v]
-    except ValueError as exc:
+        updaters = {(dt, horizon, xp): make_updater("lqt", preset="target_following", dt=dt, horizon=horizon, x_prediction=xp)
+                    for dt in dts for horizon in horizons for xp in X_PREDICTIONS}  # fmt: skip
+    except ValueError as exc:  # also a VFError: a bad Δt or T_W, before the table is begun
         print(f"lqt_lag: {exc}", file=sys.stderr)
         return 2
     curve = library.monitor_path()
@@ -41,8 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         cells = []
         for horizon in horizons:
             for xp in X_PREDICTIONS:
-                updater = make_updater("lqt", preset="target_following", dt=dt, horizon=horizon, x_prediction=xp)
-                lag = tracking_lag(updater, curve, args.speed, sample_dt=min(dt, 0.001))
+                lag = tracking_lag(updaters[dt, horizon, xp], curve, args.speed, sample_dt=min(dt, 0.001))
                 cells.append(f"{lag * 1e3:+.2f} mm")
         print(f"| {dt * 1e3:g} | " + " | ".join(cells) + " |")
     return 0

@@ -9,13 +9,14 @@ phase that projects exactly (eq. 10 on a circle), so a kick inside the arc
 
 ``random-hand``: :class:`baselines.random_hand.RandomHandOperator` (a smooth
 random hand, no bursts) on each task, updater and admittance form: physics
-failures in ``--episodes`` episodes of the task's length, and the median time
-to a failure.
+failures in ``--episodes`` episodes of the task's length (or ``--duration``
+seconds), and the median time to a failure.
 
 ``filter``: the paper's scripted users with the relative form, with and without
 the ṡ, s̈ low-pass (``reference_cutoff``) and the measurement noise: mean ‖F‖,
 DSJ(ẍ) (target following) or the near-EDS p95 of d∠F/dt (center reaching),
-and physics failures per updater.
+and physics failures per updater (``--users`` and ``--duration`` shorten the
+run: the first N of the users, episodes of that many seconds).
 
     python scripts/modelling_choices.py stability
     python scripts/modelling_choices.py random-hand
@@ -25,6 +26,7 @@ and physics failures per updater.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import gymnasium as gym
@@ -43,6 +45,12 @@ from vf_envs.registration import TASK_ENV_IDS
 ARC_RADIUS = 0.15
 ARC_CENTRE = np.array([0.55, 0.0, 0.25])
 MAX_FORCE = 40.0
+
+
+def _nanmean(values: list[float]) -> float:
+    """np.nanmean, without its empty-slice warning: NaN if every value is NaN."""
+    finite = [v for v in values if not np.isnan(v)]
+    return float(np.mean(finite)) if finite else math.nan
 
 
 def _arc() -> Curve:
@@ -86,7 +94,9 @@ def stability(args: argparse.Namespace) -> None:
 
 
 def random_hand(args: argparse.Namespace) -> None:
-    print(f"random hand (persistence 0.95, step 0.15, no bursts), {args.episodes} episodes per row, seeds from 0")
+    length = "the task's length" if args.duration is None else f"{args.duration:g} s"
+    print(f"random hand (persistence 0.95, step 0.15, no bursts), {args.episodes} episodes of {length} per row, "
+          "seeds from 0")  # fmt: skip
     print("| task | form | updater | physics failures | median time to failure [s] | failure kinds |")
     print("|---|---|---|---|---|---|")
     cases = [(t, f, u) for t in sorted(TASK_ENV_IDS) for f in ("relative", "static") for u in make_task(t).updaters]
@@ -96,7 +106,10 @@ def random_hand(args: argparse.Namespace) -> None:
         for episode in range(args.episodes):
             obs, _ = env.reset(seed=episode)
             hand = RandomHandOperator(env.action_space, episode)
-            for k in range(env.spec.max_episode_steps):
+            steps = env.spec.max_episode_steps
+            if args.duration is not None:
+                steps = min(steps, max(1, round(args.duration / env.unwrapped.agent_dt)))
+            for k in range(steps):
                 obs, _, terminated, truncated, info = env.step(hand.predict(obs)[0])
                 if terminated:
                     times.append((k + 1) * env.unwrapped.agent_dt)
@@ -117,8 +130,10 @@ def filter_effect(args: argparse.Namespace) -> None:
     else:
         novices = [u.user_id for u in users if u.expertise == "novice"][:2]
         ids, updaters, duration = novices + [u.user_id for u in users if u.expertise == "expert"][:1], ("gn", "lqt"), 60.0
+    ids = ids[: args.users]
+    duration = duration if args.duration is None else args.duration
     variants = [(noise, cutoff) for noise in (True, False) for cutoff in (None, 20.0)]
-    print(f"{task}, users {ids}, relative form")
+    print(f"{task}, users {ids}, {duration:g} s each, relative form")
     third = "DSJ(ẍ) eq. 21" if task == "target_following" else "near-EDS d∠F/dt p95 [rad/s]"
     print(f"| noise | ṡ, s̈ low-pass | updater | mean ‖F‖ [N] | {third} | physics failures |")
     print("|---|---|---|---|---|---|")
@@ -132,7 +147,7 @@ def filter_effect(args: argparse.Namespace) -> None:
                            max_episode_steps=10**9)  # fmt: skip
             operator = make_scripted_operator(task, profile, seed=args.seed * 1000 + uid + 1)
             obs, _ = env.reset(seed=args.seed * 1000 + uid)
-            for _ in range(round(duration / env.unwrapped.agent_dt)):
+            for _ in range(max(1, round(duration / env.unwrapped.agent_dt))):
                 obs, _, terminated, _, info = env.step(operator.predict(obs)[0])
                 if terminated:
                     failures += 1
@@ -143,7 +158,7 @@ def filter_effect(args: argparse.Namespace) -> None:
             dsj.append(m["dsj_x"] if task == "target_following" else m["force_rate_angle_near_eds_p95"])
             env.close()
         filt = "none" if cutoff is None else f"{cutoff:g} Hz"
-        tqdm.write(f"| {'on' if noise else 'off'} | {filt} | {upd} | {np.mean(forces):.2f} | {np.nanmean(dsj):.3g} | "
+        tqdm.write(f"| {'on' if noise else 'off'} | {filt} | {upd} | {np.mean(forces):.2f} | {_nanmean(dsj):.3g} | "
                    f"{failures} of {len(ids)} |")  # fmt: skip
 
 
@@ -155,10 +170,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ratios", default="0.5,0.8,0.95,1.1,1.3", help="r/R values, comma-separated")
     p = sub.add_parser("random-hand", help="physics failures under a smooth random hand, every updater and form")
     p.add_argument("--episodes", type=int, default=6, help="episodes per task, form and updater (default 6)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds of each episode, at most the task's length (default: the task's length)")  # fmt: skip
     p = sub.add_parser("filter", help="the ṡ, s̈ low-pass of the relative form, with and without noise")
     p.add_argument("--task", choices=sorted(TASK_ENV_IDS), default="target_following")
     p.add_argument("--seed", type=int, default=0, help="population and operator seed (default 0)")
+    p.add_argument("--users", type=int, default=None,
+                   help="only the first N of the users (default: all, 4 in target following, 3 in center reaching)")  # fmt: skip
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds of each episode (default 50 in target following, 60 in center reaching)")  # fmt: skip
     args = parser.parse_args(argv)
+    error = sub.choices[args.what].error  # "usage: ... <subcommand> ...; error: ...", exit status 2
+    if getattr(args, "episodes", 1) < 1:
+        error(f"--episodes must be >= 1, got {args.episodes}")
+    if getattr(args, "users", None) is not None and args.users < 1:
+        error(f"--users must be >= 1, got {args.users}")
+    if getattr(args, "duration", None) is not None and not 0 < args.duration < math.inf:
+        error(f"--duration must be > 0 and finite, got {args.duration:g}")
     try:
         {"stability": stability, "random-hand": random_hand, "filter": filter_effect}[args.what](args)
     except ValueError as exc:
