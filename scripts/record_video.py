@@ -30,7 +30,8 @@ def main(argv=None) -> int:
     parser.add_argument("--env", default=vf_envs.ENV_IDS[1], choices=vf_envs.ENV_IDS)
     parser.add_argument("--updater", default="lqt", help="gn, lqt, vm, gc or any registered updater")
     parser.add_argument("--seconds", type=float, default=20.0, help="simulated duration")
-    parser.add_argument("--camera", default="front", help="front, side or top")
+    parser.add_argument("--camera", default=None,
+                        help="the task's own view (default), or face, oblique, front, side, top")  # fmt: skip
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--seed", type=int, default=0)

@@ -1,4 +1,41 @@
+import functools
 import os
+
+import pytest
 
 # Headless rendering: MuJoCo picks its GL backend when first imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+#: Set to 1 (as CI does) to make a test that needs OpenGL fail, not skip, where no context can be made.
+REQUIRE_GL = "VF_REQUIRE_GL"
+
+
+@functools.cache
+def _gl_context_error() -> str:
+    """Why no OpenGL context can be made here, or the empty string if one can."""
+    try:
+        import mujoco
+
+        ctx = mujoco.GLContext(32, 32)
+        ctx.make_current()
+        ctx.free()
+    except Exception as exc:  # noqa: BLE001 - any failure means no usable GL here
+        return f"{type(exc).__name__}: {exc}"
+    return ""
+
+
+def require_gl() -> None:
+    """Skip the calling test when no OpenGL context can be made -- or fail it if ``VF_REQUIRE_GL=1``."""
+    error = _gl_context_error()
+    if error:
+        message = (f"no OpenGL context ({error}); install libegl1 libegl-mesa0 libgl1-mesa-dri and set "
+                   f"MUJOCO_GL=egl (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r})")  # fmt: skip
+        if os.environ.get(REQUIRE_GL) == "1":
+            pytest.fail(f"{message}; {REQUIRE_GL}=1 requires one")
+        pytest.skip(message)
+
+
+@pytest.fixture
+def gl() -> None:
+    """Use in every test that renders off-screen: :func:`require_gl`."""
+    require_gl()

@@ -154,22 +154,8 @@ def test_vector_env_rollouts(vector):
         envs.close()
 
 
-def _gl_available() -> bool:
-    try:
-        import mujoco
-
-        ctx = mujoco.GLContext(32, 32)
-        ctx.make_current()
-        ctx.free()
-        return True
-    except Exception:  # noqa: BLE001 - any failure means no usable GL here
-        return False
-
-
 @pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])
-def test_render_arrays(mode):
-    if not _gl_available():
-        pytest.skip("no OpenGL context (install libegl1 libegl-mesa0 libgl1-mesa-dri and set MUJOCO_GL=egl)")
+def test_render_arrays(mode, gl):
     env = gym.make("vf_envs/TargetFollowing-v0", updater="lqt", render_mode=mode, width=160, height=120)
     env.reset(seed=0)
     env.step(np.zeros(3))
@@ -184,10 +170,8 @@ def test_render_arrays(mode):
         assert img.shape == (120, 160) and np.isfinite(img).all() and img.std() > 0
 
 
-def test_record_video_writes_a_readable_mp4(tmp_path):
+def test_record_video_writes_a_readable_mp4(tmp_path, gl):
     """Gymnasium's RecordVideo (moviepy, the [video] extra) on a registered env; the file is readable by others."""
-    if not _gl_available():
-        pytest.skip("no OpenGL context (install libegl1 libegl-mesa0 libgl1-mesa-dri and set MUJOCO_GL=egl)")
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
@@ -202,9 +186,7 @@ def test_record_video_writes_a_readable_mp4(tmp_path):
     assert files[0].stat().st_mode & 0o044 == 0o044  # group and others may read it
 
 
-def test_record_video_script_writes_with_the_usual_permissions(tmp_path):
-    if not _gl_available():
-        pytest.skip("no OpenGL context (install libegl1 libegl-mesa0 libgl1-mesa-dri and set MUJOCO_GL=egl)")
+def test_record_video_script_writes_with_the_usual_permissions(tmp_path, gl):
     pytest.importorskip("imageio_ffmpeg")
     import subprocess
     import sys

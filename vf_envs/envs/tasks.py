@@ -51,6 +51,9 @@ class Task(abc.ABC):
     updaters: ClassVar[tuple[str, ...]] = ("gn", "lqt", "vm", "gc")
     #: ``module:Class`` of the scripted operator that performs the task (``baselines.scripted``), or "".
     operator: ClassVar[str] = ""
+    #: The camera the env renders from when given none (:data:`vf_envs.sim.panda.CAMERAS`): "face"
+    #: looks at the curve's plane face-on, "oblique" 40° off it, beside the arm.
+    camera: ClassVar[str] = "face"
     duration: float = 60.0
 
     def default_curve(self) -> Curve:
@@ -120,6 +123,7 @@ class CenterReachingTask(Task):
     lqt_options = {"preset": "center_reaching"}
     updaters = ("gn", "lqt")
     operator = "baselines.scripted:CenterReachingOperator"
+    camera = "oblique"  # face-on, the handle and the wrist above it would hide the goal and the arc
     duration: float = 60.0
     goal: str = "equidistant"
     goal_fraction: float = 0.5
@@ -158,8 +162,8 @@ class TargetFollowingTask(Task):
 
     The target runs from s = 0 to L in ``duration`` seconds and stops at
     the end. The default curve is a demonstration of the 3.5 m monitor path
-    (``demonstrated_monitor_path``, 3.85 m: the user's path wobbles), so the
-    target moves at 7.7 cm/s; on the exact ``monitor_path``, 7 cm/s. The episode starts at
+    (``demonstrated_monitor_path``, 3.65 m: the user's path wobbles), so the
+    target moves at 7.3 cm/s; on the exact ``monitor_path``, 7 cm/s. The episode starts at
     s = 0. Success: mean tracking error <= ``success_error``.
 
     Attributes:
@@ -171,6 +175,7 @@ class TargetFollowingTask(Task):
     default_curve_name = "demonstrated_monitor_path"
     lqt_options = {"preset": "target_following"}
     operator = "baselines.scripted:TargetFollowingOperator"
+    camera = "face"  # the monitor path from the front
     duration: float = 50.0
     success_error: float = 0.04
 

@@ -32,7 +32,7 @@ from vf_envs.phase.gauss_newton import GaussNewtonUpdater
 from vf_envs.phase.lqt import LQTUpdater
 from vf_envs.phase.virtual_mechanism import VirtualMechanismUpdater
 from vf_envs.sim.panda import panda_data
-from vf_envs.sim.render import SceneRenderer
+from vf_envs.sim.render import CURVE_SPACING, Markers, SceneRenderer, cylinder_exit
 from vf_envs.sim.robot import PandaSim
 from vf_envs.sim.sensors import JointEncoders, SensorNoise, sensor_noise_config
 
@@ -220,8 +220,25 @@ class VirtualFixtureEnv(gym.Env):
     the controller, the observation and the recording; False: exact
     measurements; or a SensorNoise / mapping of its fields);
     ``observe_phase``; ``observation`` ("vector", the default, or "dict":
-    the goal-conditioned form above); ``render_mode``, ``width``, ``height``, ``camera``;
-    ``record``; the reward weights; ``workspace_radius``.
+    the goal-conditioned form above); ``render_mode`` ("human": a viewer
+    window, updated by every ``reset`` and ``step`` at most
+    ``metadata["render_fps"]`` = 1/agent_dt times a second, i.e. in real
+    time; "rgb_array", "depth_array": :meth:`render` returns the frame),
+    ``width``, ``height`` (640 x 480); ``camera`` (None, the default: the
+    task's ``Task.camera``, "oblique" for center reaching and "face" for
+    target following; or a name: "front" (from +x, the robot facing it),
+    "side" (from -y), "top" (straight down), "face" (the curve's best-fit
+    plane face-on, from the side away from the robot: the monitor path from
+    the front; a near-horizontal curve, which the arm above it would hide,
+    from 40° off the vertical instead), "oblique" (40° off the plane's
+    normal, beside the arm's vertical plane, so that the handle and the
+    wrist above it hide little of the arc and not its centre); "face" and
+    "oblique" are placed from the curve's geometry to frame all of it,
+    :func:`vf_envs.sim.panda.curve_cameras`); ``render_force`` (True: the
+    frame shows the hand's force on the handle as a green arrow from the EE,
+    1 cm per N, :data:`vf_envs.sim.render.FORCE_ARROW_SCALE`; the frame
+    always shows the curve in blue, the goal or target as a red sphere and
+    μ(s) as a yellow one); ``record``; the reward weights; ``workspace_radius``.
 
     ## Version History
 
@@ -229,7 +246,11 @@ class VirtualFixtureEnv(gym.Env):
       measurement model by default (``reference="static"`` and
       ``sensor_noise=False`` give the earlier behaviour); the
       ``observation="dict"`` option and :meth:`compute_reward`; the
-      ``closed_curve`` option (closed curves were taken as open before).
+      ``closed_curve`` option (closed curves were taken as open before);
+      the task's own camera by default (it was "front"), the goal, μ(s)
+      and force-arrow markers (``render_force``), rendering on ``step()``
+      in "human" mode; ``info["tracking_error"]`` of ``reset()`` is the
+      distance at the start (it was 0).
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
@@ -259,7 +280,8 @@ class VirtualFixtureEnv(gym.Env):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
-        camera: str = "front",
+        camera: str | None = None,
+        render_force: bool = True,
         record: bool = False,
         tracking_weight: float = 10.0,
         effort_weight: float = 0.1,
@@ -341,8 +363,11 @@ class VirtualFixtureEnv(gym.Env):
         self._encoders = JointEncoders(self.sensor_noise, self.physics_dt)
         self._no_noise = np.zeros((self._n_agent, NOISE_CHANNELS))
         self._setup_loop()
+        camera = self.task.camera if camera is None else camera
         SceneRenderer(self.sim.model, np.zeros((0, 3)), width, height, camera)  # validates the arguments
         self._width, self._height, self._camera = int(width), int(height), camera
+        self.render_force = boolean("render_force", render_force)
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.agent_dt}  # one frame per step: real time
         self._renderer = None
 
         n_obs = OBS.size(self.observe_phase)
@@ -445,7 +470,9 @@ class VirtualFixtureEnv(gym.Env):
         self._x_last = x0
         self._intent = x0 - self.origin  # the relaxed hand, where it holds the handle
         self._observe(x0, np.zeros(3))
-        return self._observation(), self._info(0.0, {})
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), self._info(float(np.linalg.norm(x0 - self._target)), {})
 
     def step(self, action: Any):
         if not hasattr(self, "_phase"):
@@ -483,8 +510,8 @@ class VirtualFixtureEnv(gym.Env):
         error = float(np.linalg.norm(x - self._target))
         terms = {
             "tracking": -self.weights["tracking"] * error,
-            "effort": -self.weights["effort"] * (force_sum / max(done, 1)) / self.max_force**2,
-            "force_rate": -self.weights["force_rate"] * (rate_sum / max(done, 1)) / self.arm.max_force_rate,
+            "effort": float(-self.weights["effort"] * (force_sum / max(done, 1)) / self.max_force**2),
+            "force_rate": float(-self.weights["force_rate"] * (rate_sum / max(done, 1)) / self.arm.max_force_rate),
         }
         reward = sum(terms.values()) - (self.failure_penalty if self._failure else 0.0)
         if self._failure is None:
@@ -493,16 +520,41 @@ class VirtualFixtureEnv(gym.Env):
             self._error_min = min(self._error_min, error)
             self._observe(x, xd)
         terminated = self._failure is not None
+        if self.render_mode == "human":
+            self.render()
         return self._observation(), float(reward), terminated, False, self._info(error, terms)
 
     def render(self):
+        """The frame of ``render_mode`` from ``camera`` (None in "human" mode: the window).
+
+        The scene, the curve (blue), the goal or target (red), μ(s) (yellow)
+        and, with ``render_force``, the hand's force (green arrow). In "human"
+        mode ``reset`` and ``step`` update the window themselves.
+        """
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode= to the constructor")
             return None
         if self._renderer is None:
-            points = self.curve.position(np.linspace(0.0, self.curve.length, int(self.curve.length / 0.005) + 2))
-            self._renderer = SceneRenderer(self.sim.model, points, self._width, self._height, self._camera)
-        return self._renderer.render(self.sim.data, self.render_mode)
+            n = max(2, math.ceil(self.curve.length / CURVE_SPACING) + 1)
+            points = self.curve.position(np.linspace(0.0, self.curve.length, n))
+            self._renderer = SceneRenderer(self.sim.model, points, self._width, self._height, self._camera,
+                                           fps=self.metadata["render_fps"])  # fmt: skip
+        return self._renderer.render(self.sim.data, self.render_mode, self._markers())
+
+    def _markers(self) -> Markers:
+        """μ(s) (with a fixture, after a reset) and the hand's force from the EE (``render_force``)."""
+        if not hasattr(self, "_phase"):
+            return Markers()
+        reference = self.curve.position(self._phase.s) if self.updater.guides else None
+        if not self.render_force:
+            return Markers(reference=reference)
+        force = self._hand.force.copy()
+        origin = self.sim.data.site_xpos[self.sim.ee_id].copy()  # the middle of the grip, as drawn
+        if np.linalg.norm(force) > 0.0:  # start where the force's line leaves the handle, not inside it
+            m, d, g = self.sim.model, self.sim.data, self.sim.model.body_geomadr[self.sim.handle_id]
+            axis = d.geom_xmat[g].reshape(3, 3)[:, 2]
+            origin += cylinder_exit(force, axis, *m.geom_size[g, :2]) * force / np.linalg.norm(force)
+        return Markers(reference=reference, force_origin=origin, force=force)
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -731,7 +783,9 @@ class VirtualFixtureEnv(gym.Env):
 
     @property
     def target(self) -> np.ndarray:
-        """Current target (following) or goal (reaching) in the world frame [m] (copy)."""
+        """Current target (following) or goal (reaching) in the world frame [m] (copy); after ``reset()``."""
+        if not hasattr(self, "_target"):
+            raise VFError("the target is set by reset(): call reset() first")
         return self._target.copy()
 
     # --------------------------------------------------------------- records

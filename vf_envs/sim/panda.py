@@ -48,13 +48,18 @@ from vf_envs.curves import Curve
 
 __all__ = [
     "ARMATURE",
+    "CAMERAS",
     "EE_SITE",
     "FT_SITE",
     "HANDLE_BODY",
     "HANDLE_MASS",
     "JOINT_NAMES",
+    "CurvePlane",
     "PandaData",
     "build_scene",
+    "curve_camera",
+    "curve_cameras",
+    "curve_plane",
     "panda_data",
 ]
 
@@ -63,9 +68,37 @@ EE_SITE = "ee"
 FT_SITE = "ft"
 HANDLE_BODY = "handle"
 TARGET_BODY = "target"
+#: The goal / target marker (the ``target`` body's sphere): radius [m], colour, geom group.
+TARGET_RADIUS = 0.012
+TARGET_RGBA = (0.9, 0.12, 0.08, 1.0)
+TARGET_GROUP = 2
 #: Mass carried by the F/T sensor below its measuring frame: the handle [kg].
 HANDLE_MASS = 0.20
 ARMATURE = (0.1, 0.1, 0.1, 0.1, 0.05, 0.05, 0.05)
+#: Where the robot stands (its base frame is the world frame).
+ROBOT_BASE = np.zeros(3)
+#: Every scene's cameras: three fixed views of the workspace (``front`` from +x,
+#: ``side`` from -y, ``top`` straight down), then two placed from the curve's
+#: geometry by :func:`curve_cameras`, ``face`` and ``oblique``.
+CAMERAS = ("front", "side", "top", "face", "oblique")
+#: Vertical field of view of every camera [deg].
+CAMERA_FOVY = 45.0
+#: Width / height of the image the curve cameras frame the curve for (the env's default 640 x 480).
+FRAME_ASPECT = 4.0 / 3.0
+#: Fraction of the half-image (from the centre to the edge) within which the curve cameras keep the curve.
+FRAME_FILL = 0.75
+#: Nearest distance of a curve camera from the curve's centre [m] (a small curve is not
+#: looked at from inside the wrist).
+MIN_CAMERA_DISTANCE = 0.45
+#: Angle between the ``oblique`` camera's axis and the curve's plane normal [deg]: face-on
+#: enough to read the shape (foreshortened by cos 40° = 0.77), off enough to see past the
+#: handle and the wrist above it, which stand along the normal of a horizontal curve.
+OBLIQUE_TILT = 40.0
+#: Azimuth of the ``oblique`` camera about the normal, from the in-plane direction away from
+#: the robot [deg]: beside the vertical plane of the arm. Tilted within that plane, the wrist
+#: would hide the inside of the curve when the handle is on it (from beyond the curve), or
+#: the forearm all of it (from the robot's side).
+OBLIQUE_AZIMUTH = 90.0
 
 _WHITE = (0.95, 0.95, 0.95, 1.0)
 _GREY = (0.35, 0.35, 0.38, 1.0)
@@ -105,17 +138,109 @@ def panda_data() -> PandaData:
     return PandaData(links, tl, vl, home, ranges)
 
 
-def _look_at(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Quaternion of a MuJoCo camera at ``pos`` looking at ``target`` (z up)."""
-    fwd = target - pos
+def _look_at(pos: np.ndarray, target: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
+    """Quaternion of a MuJoCo camera at ``pos`` looking at ``target``.
+
+    The image's up is world z, or ``up`` when the camera looks (nearly)
+    straight up or down.
+    """
+    fwd = np.asarray(target, dtype=float) - pos
     fwd /= np.linalg.norm(fwd)
     right = np.cross(fwd, [0.0, 0.0, 1.0])
+    if np.linalg.norm(right) < 1e-4:
+        right = np.cross(fwd, [1.0, 0.0, 0.0] if up is None else up)
     right /= np.linalg.norm(right)
     up = np.cross(right, fwd)
     mat = np.column_stack([right, up, -fwd])
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, mat.reshape(-1))
     return quat
+
+
+@dataclass(frozen=True)
+class CurvePlane:
+    """A curve's best-fit plane, oriented by where the robot stands (the curve cameras' frame).
+
+    Attributes:
+        centre: the middle of the curve's extent in the plane, on the plane (3,) [m].
+        normal: unit normal (3,), on the side away from the robot base.
+        away: unit in-plane direction (3,) away from the robot base.
+        side: ``normal x away`` (3,).
+    """
+
+    centre: np.ndarray
+    normal: np.ndarray
+    away: np.ndarray
+    side: np.ndarray
+
+
+def curve_plane(points: np.ndarray) -> CurvePlane:
+    """The best-fit (least-squares, SVD) plane of ``points`` (n, 3) [m], oriented from :data:`ROBOT_BASE`."""
+    points = np.asarray(points, dtype=float)
+    centroid = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centroid, full_matrices=True)
+    normal = vt[2]
+    reach = centroid - ROBOT_BASE
+    if abs(normal @ reach) < 1e-9:  # a plane through the base: its normal up, or towards +x
+        reach = np.array([0.0, 0.0, 1.0]) if abs(normal[2]) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    normal = normal if normal @ reach >= 0.0 else -normal
+    away = reach - (reach @ normal) * normal
+    if np.linalg.norm(away) < 1e-9:  # the base on the normal through the centroid: the curve's long axis
+        away = vt[0]
+    away = away / np.linalg.norm(away)
+    side = np.cross(normal, away)
+    uv = (points - centroid) @ np.column_stack([away, side])
+    middle = (uv.min(axis=0) + uv.max(axis=0)) / 2.0
+    return CurvePlane(centroid + middle[0] * away + middle[1] * side, normal, away, side)
+
+
+def curve_camera(points: np.ndarray, tilt: float, azimuth: float, *, fovy: float = CAMERA_FOVY,
+                 aspect: float = FRAME_ASPECT, fill: float = FRAME_FILL) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(position (3,) [m], quaternion (4,)) of a camera that frames ``points`` (n, 3) [m].
+
+    The camera looks at the centre of the points' best-fit plane
+    (:func:`curve_plane`) along a direction ``tilt`` [deg] off its normal,
+    leaning towards the in-plane direction away from the robot base turned
+    by ``azimuth`` [deg] about the normal (towards ``side`` at +90°). It
+    stands as near as keeps every point inside the central ``fill`` of a
+    ``fovy`` [deg] high, ``aspect`` wide pinhole image, and no nearer than
+    :data:`MIN_CAMERA_DISTANCE`. The image's up is world z (or ``away`` when
+    the camera looks straight down).
+    """
+    points = np.asarray(points, dtype=float)
+    plane = curve_plane(points)
+    t, a = np.radians(tilt), np.radians(azimuth)
+    back = np.cos(t) * plane.normal + np.sin(t) * (np.cos(a) * plane.away + np.sin(a) * plane.side)
+    quat = _look_at(plane.centre + back, plane.centre, up=plane.away)
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    right, up = rot.reshape(3, 3)[:, 0], rot.reshape(3, 3)[:, 1]
+    rel = points - plane.centre
+    tan_v = np.tan(np.radians(fovy) / 2.0) * fill
+    depth = rel @ back  # towards the camera: a nearer point needs more room
+    distance = max(MIN_CAMERA_DISTANCE, float(np.max(depth + np.abs(rel @ up) / tan_v)),
+                   float(np.max(depth + np.abs(rel @ right) / (tan_v * aspect))))  # fmt: skip
+    return plane.centre + distance * back, quat
+
+
+def curve_cameras(points: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Placement (position, quaternion) of the ``face`` and ``oblique`` cameras for a curve through ``points``.
+
+    ``face`` looks along the normal of the curve's best-fit plane, from the
+    side away from the robot (a vertical curve facing the robot, such as the
+    monitor path, from the front). The handle hangs down from the wrist, so
+    a curve whose normal is within :data:`OBLIQUE_TILT` of the vertical
+    would be seen through the arm: ``face`` then leans off the normal until
+    its axis is that far from the vertical (a horizontal curve: the
+    ``oblique`` view). ``oblique`` looks :data:`OBLIQUE_TILT` off the normal,
+    beside the arm (:data:`OBLIQUE_AZIMUTH`). Both frame the whole curve
+    (:func:`curve_camera`).
+    """
+    plane = curve_plane(points)
+    from_vertical = np.degrees(np.arccos(min(1.0, abs(float(plane.normal[2])))))
+    face_tilt = max(0.0, OBLIQUE_TILT - from_vertical)
+    return {"face": curve_camera(points, face_tilt, OBLIQUE_AZIMUTH),
+            "oblique": curve_camera(points, OBLIQUE_TILT, OBLIQUE_AZIMUTH)}  # fmt: skip
 
 
 def _add_robot(spec: mujoco.MjSpec) -> None:
@@ -191,7 +316,7 @@ def _add_handle(flange: mujoco.MjsBody) -> None:
     handle.add_site(name=EE_SITE, pos=[0.0, 0.0, 0.055], size=[0.008] * 3, rgba=(0.1, 0.6, 1.0, 1.0))
 
 
-def _add_world(spec: mujoco.MjSpec, workspace_center: np.ndarray) -> None:
+def _add_world(spec: mujoco.MjSpec, workspace_center: np.ndarray, curve_points: np.ndarray) -> None:
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                      rgb1=[0.75, 0.82, 0.9], rgb2=[0.25, 0.3, 0.38], width=256, height=256)  # fmt: skip
     world = spec.worldbody
@@ -205,25 +330,32 @@ def _add_world(spec: mujoco.MjSpec, workspace_center: np.ndarray) -> None:
         p = np.array(pos)
         look = workspace_center if name != "top" else workspace_center + [0.0, 0.0, -0.1]
         quat = _look_at(p, np.asarray(look, dtype=float)) if name != "top" else [0.0, 0.0, 0.0, 1.0]
-        world.add_camera(name=name, pos=pos, quat=quat, fovy=45.0)
+        world.add_camera(name=name, pos=pos, quat=quat, fovy=CAMERA_FOVY)
+    for name, (pos, quat) in curve_cameras(curve_points).items():
+        world.add_camera(name=name, pos=pos, quat=quat, fovy=CAMERA_FOVY)
     target = world.add_body(name=TARGET_BODY, mocap=True, pos=workspace_center)
-    target.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.012, 0, 0], rgba=(0.9, 0.15, 0.1, 0.9),
-                    contype=0, conaffinity=0, group=2)  # fmt: skip
+    # Group 2: shown by MuJoCo's default visual options (groups 0-2), so in every camera and the viewer.
+    target.add_geom(name="target_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[TARGET_RADIUS, 0, 0],
+                    rgba=TARGET_RGBA, contype=0, conaffinity=0, group=TARGET_GROUP)  # fmt: skip
 
 
 def build_scene(curve: Curve | None = None, *, timestep: float = 0.001) -> mujoco.MjSpec:
     """The scene as an :class:`mujoco.MjSpec`: table, Panda, handle, target, cameras.
 
     Args:
-        curve: fixture curve; the cameras aim at its centroid. (It is drawn
+        curve: fixture curve; the fixed cameras aim at its centroid, the
+            ``face`` and ``oblique`` ones are placed from its geometry
+            (:func:`curve_cameras`). (It is drawn
             at render time by :class:`vf_envs.sim.render.SceneRenderer`,
             not as model geoms, which would cost physics time.)
         timestep: physics step [s]; the integrator is ``implicitfast``.
 
     Names: joints ``panda_joint1..7``, actuators ``panda_joint1_motor``...,
     sites ``ee`` (controlled point) and ``ft`` (sensor frame), sensors
-    ``ft_force``/``ft_torque``, mocap body ``target``, cameras ``front``,
-    ``side``, ``top``.
+    ``ft_force``/``ft_torque``, mocap body ``target`` (a red sphere, 12 mm,
+    in geom group 2, which every camera and the viewer show by default; the
+    ``ee`` site is a smaller blue one inside the handle), cameras
+    :data:`CAMERAS`.
     """
     spec = mujoco.MjSpec()
     spec.modelname = "vf_envs_panda"
@@ -232,8 +364,12 @@ def build_scene(curve: Curve | None = None, *, timestep: float = 0.001) -> mujoc
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
+    if curve is None:  # the workspace's middle, a 20 cm square facing the robot
+        points = np.array([0.5, 0.0, 0.4]) + np.array([[0, -0.1, -0.1], [0, 0.1, -0.1], [0, 0.1, 0.1], [0, -0.1, 0.1]])
+    else:
+        points = curve.position(np.linspace(0.0, curve.length, max(2, int(curve.length / 0.005) + 1)))
     centre = np.array([0.5, 0.0, 0.4]) if curve is None else curve.samples.mean(axis=0)
-    _add_world(spec, centre)
+    _add_world(spec, centre, points)
     _add_robot(spec)
     spec.add_sensor(name="ft_force", type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=FT_SITE)
     spec.add_sensor(name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=FT_SITE)

@@ -1,23 +1,83 @@
-"""Off-screen and on-screen rendering of the scene, with the curve drawn in.
+"""Off-screen and on-screen rendering of the scene, with the curve and the markers drawn in.
 
 The curve is not part of the physics model (hundreds of visual geoms would
 cost the simulation time every step); it is added to the rendered scene as
-line segments between points of μ(s), through MuJoCo's public scene API.
+line segments between points of μ(s), through MuJoCo's public scene API, as
+are the markers of the moment (:class:`Markers`): the reference point μ(s)
+and the force of the hand on the handle. The goal or target is the model's
+red sphere (mocap body ``target``), in a geom group every camera and the
+viewer show by default.
+
+Colours: curve blue, goal/target red, μ(s) yellow, force arrow green.
 """
 
 from __future__ import annotations
+
+import time
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from vf_envs.errors import VFError
 
-__all__ = ["SceneRenderer"]
+__all__ = ["CURVE_SPACING", "FORCE_ARROW_SCALE", "Markers", "SceneRenderer", "add_markers", "cylinder_exit"]
 
 CURVE_RGBA = np.array([0.1, 0.25, 0.85, 1.0], dtype=np.float32)
 #: Line width of the curve [pixels]. Lines, not capsules: hundreds of capsules
 #: multiply the cost of a frame in software GL (~170 ms against ~25 ms).
 CURVE_WIDTH = 3.0
+#: Spacing of the drawn points of the curve [m]: the chord sags 0.3 mm at most on the monitor
+#: path's 4 cm bends (a fraction of a pixel), and each line costs ~20 µs of software GL (a 5 mm
+#: spacing took 26 against 19 ms a frame for the 3.85 m path).
+CURVE_SPACING = 0.01
+#: Length of the force arrow per newton of the hand's force [m/N] (1 cm per N: the 2-10 N
+#: of guidance read as 2-10 cm, about the size of the handle and of the center-reaching arc).
+FORCE_ARROW_SCALE = 0.01
+#: Radius of the force arrow's shaft [m].
+FORCE_ARROW_WIDTH = 0.005
+#: Forces whose arrow would be shorter than this are not drawn [m] (0.2 N at 1 cm/N).
+FORCE_ARROW_MIN_LENGTH = 0.002
+FORCE_RGBA = np.array([0.1, 0.75, 0.2, 1.0], dtype=np.float32)
+#: Radius of the μ(s) marker [m] (smaller than the goal's 12 mm sphere, larger than the curve line).
+REFERENCE_RADIUS = 0.008
+REFERENCE_RGBA = np.array([1.0, 0.8, 0.0, 1.0], dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class Markers:
+    """What a frame shows beyond the model and the curve (each part optional).
+
+    Attributes:
+        reference: the reference point μ(s) on the curve (3,) [m], drawn as a yellow sphere.
+        force_origin: where the force arrow starts (3,) [m]: on the force's
+            line through the EE, where it leaves the handle (:func:`cylinder_exit`),
+            so that a force of a few newtons does not end inside the handle.
+        force: the force of the hand on the handle (3,) [N], drawn from
+            ``force_origin`` as a green arrow :data:`FORCE_ARROW_SCALE` m per N long.
+    """
+
+    reference: np.ndarray | None = None
+    force_origin: np.ndarray | None = None
+    force: np.ndarray | None = None
+
+
+def cylinder_exit(direction: np.ndarray, axis: np.ndarray, radius: float, half_length: float) -> float:
+    """Distance [m] from a cylinder's centre along ``direction`` to its surface.
+
+    Args:
+        direction: (3,) the way out (any length but zero).
+        axis: (3,) unit axis of the cylinder.
+        radius: its radius [m].
+        half_length: half its length [m].
+    """
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    along = abs(float(d @ np.asarray(axis, dtype=np.float64)))
+    across = np.sqrt(max(0.0, 1.0 - along * along))
+    through_side = radius / across if across > 1e-12 else np.inf
+    through_end = half_length / along if along > 1e-12 else np.inf
+    return float(min(through_side, through_end))
 
 
 def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray) -> int:
@@ -34,6 +94,35 @@ def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray) -> int:
     return added
 
 
+def add_markers(scene: mujoco.MjvScene, markers: Markers | None) -> int:
+    """Append ``markers`` to ``scene`` (a sphere at μ(s), an arrow for the force); return how many geoms fit.
+
+    The arrow is a ``mjGEOM_ARROW`` from ``force_origin`` along the force,
+    ``size[2]`` = :data:`FORCE_ARROW_SCALE` · ‖F‖ long; a force whose arrow
+    would be shorter than :data:`FORCE_ARROW_MIN_LENGTH` draws none.
+    """
+    if markers is None:
+        return 0
+    added = 0
+    if markers.reference is not None and scene.ngeom < scene.maxgeom:
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, REFERENCE_RADIUS),
+                            np.asarray(markers.reference, dtype=np.float64), np.eye(3).ravel(), REFERENCE_RGBA)  # fmt: skip
+        scene.ngeom += 1
+        added += 1
+    if markers.force is not None and markers.force_origin is not None and scene.ngeom < scene.maxgeom:
+        start = np.asarray(markers.force_origin, dtype=np.float64)
+        arrow = FORCE_ARROW_SCALE * np.asarray(markers.force, dtype=np.float64)
+        if np.isfinite(arrow).all() and np.linalg.norm(arrow) >= FORCE_ARROW_MIN_LENGTH:
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
+                                FORCE_RGBA)  # fmt: skip
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, FORCE_ARROW_WIDTH, start, start + arrow)
+            scene.ngeom += 1
+            added += 1
+    return added
+
+
 class SceneRenderer:
     """Renders ``rgb_array``, ``depth_array`` (off-screen) or ``human`` (a window).
 
@@ -41,8 +130,11 @@ class SceneRenderer:
         model: the compiled scene.
         curve_points: (n, 3) points of the curve to draw (or an empty array).
         width, height: image size in pixels (off-screen buffer limits apply).
-        camera: a camera name of the model (``front``, ``side``, ``top``).
+        camera: a camera name of the model (:data:`vf_envs.sim.panda.CAMERAS`).
         shadows: render shadows and reflections off-screen (slow without a GPU).
+        fps: in ``human`` mode, frames come no faster than this [1/s] (the
+            window keeps real time when one frame is drawn per ``1/fps`` of
+            simulated time); None: as fast as they are drawn.
     """
 
     def __init__(
@@ -53,6 +145,7 @@ class SceneRenderer:
         height: int,
         camera: str,
         shadows: bool = False,
+        fps: float | None = None,
     ) -> None:
         limit_w, limit_h = model.vis.global_.offwidth, model.vis.global_.offheight
         for name, value in (("width", width), ("height", height)):
@@ -65,16 +158,25 @@ class SceneRenderer:
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
             names = [model.camera(i).name for i in range(model.ncam)]
             raise VFError(f"unknown camera {camera!r}; available: {', '.join(names)}")
+        if fps is not None and not (isinstance(fps, (int, float, np.integer, np.floating)) and 0 < fps < np.inf):
+            raise VFError(f"fps must be a positive number of frames per second or None, got {fps!r}")
         self.model, self.points = model, np.asarray(curve_points, dtype=np.float64)
         self.width, self.height, self.camera = int(width), int(height), camera
         self.shadows = bool(shadows)
+        self.fps = None if fps is None else float(fps)
         self._offscreen: mujoco.Renderer | None = None
         self._viewer = None
+        self._next_frame: float | None = None  # perf_counter time before which the window shows no new frame
 
-    def render(self, data: mujoco.MjData, mode: str) -> np.ndarray | None:
-        """An (h, w, 3) uint8 image, an (h, w) float depth map [m], or None (human)."""
+    @property
+    def scene(self) -> mujoco.MjvScene | None:
+        """The off-screen scene as last rendered (model geoms, then the curve and the markers), or None."""
+        return None if self._offscreen is None else self._offscreen.scene
+
+    def render(self, data: mujoco.MjData, mode: str, markers: Markers | None = None) -> np.ndarray | None:
+        """An (h, w, 3) uint8 image, an (h, w) float depth map [m], or None (human), with ``markers`` drawn."""
         if mode == "human":
-            return self._render_window(data)
+            return self._render_window(data, markers)
         if self._offscreen is None:
             self._offscreen = mujoco.Renderer(self.model, self.height, self.width)
             # Shadows and reflections cost ~0.9 s a frame in software GL (Mesa
@@ -88,16 +190,29 @@ class SceneRenderer:
             r.disable_depth_rendering()
         r.update_scene(data, camera=self.camera)
         _add_polyline(r.scene, self.points)
+        add_markers(r.scene, markers)
         return r.render().copy()
 
-    def _render_window(self, data: mujoco.MjData) -> None:
+    def _render_window(self, data: mujoco.MjData, markers: Markers | None = None) -> None:
+        """Show the current state in the passive viewer, from this renderer's camera, at most ``fps`` frames a second."""
         import mujoco.viewer
 
         if self._viewer is None:
             self._viewer = mujoco.viewer.launch_passive(self.model, data, show_left_ui=False, show_right_ui=False)
             with self._viewer.lock():
-                self._viewer.user_scn.ngeom = 0
-                _add_polyline(self._viewer.user_scn, self.points)
+                self._viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+                self._viewer.cam.fixedcamid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, self.camera)
+        with self._viewer.lock():
+            scene = self._viewer.user_scn
+            scene.ngeom = 0
+            _add_polyline(scene, self.points)
+            add_markers(scene, markers)
+        if self.fps is not None:
+            now = time.perf_counter()
+            if self._next_frame is not None and now < self._next_frame:
+                time.sleep(self._next_frame - now)
+                now = self._next_frame
+            self._next_frame = now + 1.0 / self.fps
         self._viewer.sync()
         return None
 
@@ -109,3 +224,4 @@ class SceneRenderer:
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+        self._next_frame = None
