@@ -7,7 +7,7 @@ Every registered task (:data:`vf_envs.envs.tasks.TASKS`) gets the id
 id                              task              length       default curve
 =============================== ================= ============ ==================================
 ``vf_envs/CenterReaching-v0``   center reaching   3000 steps   ``demonstrated_arc`` (r ≈ 10 cm)
-``vf_envs/TargetFollowing-v0``  target following  2500 steps   ``demonstrated_monitor_path`` (3.85 m)
+``vf_envs/TargetFollowing-v0``  target following  2500 steps   ``demonstrated_monitor_path`` (3.65 m)
 =============================== ================= ============ ==================================
 
 At the default agent step of 20 ms these are 60 s and 50 s, the run lengths

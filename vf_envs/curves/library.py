@@ -7,7 +7,7 @@ curves carry the same small fit errors as real ones. They are noise-free, so
 the basis size is chosen by the fit tolerance :data:`LIBRARY_TOLERANCE`
 (the smallest basis within 5 µm of the shape, or the finest one tried) rather than by
 cross-validation. These are the *exact* shapes; the tasks' default curves
-are demonstrations of them (:mod:`vf_envs.curves.demonstrated`). Positions are in the robot base frame [m]; a planar
+are demonstrations of them (:mod:`vf_envs.curves.data`). Positions are in the robot base frame [m]; a planar
 shape lies in the plane spanned by the two axes named in ``plane``. At their
 defaults every shape lies in the arm's reach (the test shapes about
 :data:`WORKSPACE_CENTER`), so each runs in both environments; the closed ones
