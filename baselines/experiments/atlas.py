@@ -277,7 +277,7 @@ def _parser():
     import argparse
 
     from baselines._common import OneLineParser
-    from baselines.experiments.cli import add_backend_arguments
+    from baselines.experiments.cli import add_backend_arguments, add_import_argument
     from baselines.experiments.protocol import PROTOCOLS
 
     axes_help = "; ".join(f"{name}: {', '.join(values)}" for name, (_, values) in AXES.items())
@@ -298,6 +298,7 @@ def _parser():
     p.add_argument("--users", type=int, default=None, help="only the first N users per task (a smaller sweep)")
     p.add_argument("--updaters", default=None, help="comma-separated updaters (default: each task's own)")
     p.add_argument("--tasks", default=None, help="comma-separated tasks (default: the paper's two)")
+    add_import_argument(p)
     p.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
     p.add_argument("--out", type=Path, default=Path("reports/atlas"), help="output directory (default reports/atlas)")
     p.add_argument("--workers", type=int, default=None, help="worker processes or local Ray CPUs (default: all cores)")
@@ -321,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     import time
 
     from baselines._common import cli_logging, deliver_ctrl_c_from_callbacks
-    from baselines.experiments.cli import check_backend_arguments
+    from baselines.experiments.cli import check_backend_arguments, import_modules
     from baselines.experiments.protocol import PROTOCOLS, parse_updaters
     from baselines.experiments.report import _versions
     from baselines.experiments.runner import load_results, run_sweep
@@ -330,6 +331,7 @@ def main(argv: list[str] | None = None) -> int:
     deliver_ctrl_c_from_callbacks()
     cli_logging("vf-atlas")
     try:
+        import_modules(args.imports)  # first: they may register the tasks and updaters named below
         if args.axis and args.grid:
             raise VFError("give the grid as --axis options or as --grid FILE, not both")
         if args.grid:

@@ -25,6 +25,21 @@ from vf_envs.phase import available_updaters
 ALL_UPDATERS = available_updaters()
 
 
+def add_import_argument(p: argparse.ArgumentParser) -> None:
+    """``--import MODULE`` (repeatable): modules that register tasks or updaters of one's own."""
+    p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
+                   help="import MODULE first (it registers tasks or updaters of your own); repeatable")  # fmt: skip
+
+
+def import_modules(modules: list[str]) -> None:
+    """Import each ``--import`` module; a VFError names the one that fails."""
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise VFError(f"--import {module}: {exc}") from exc
+
+
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:
     """``--backend`` and ``--address`` (vf-report and vf-atlas); check them with :func:`check_backend_arguments`."""
     p.add_argument("--backend", default="local", choices=BACKENDS,
@@ -81,8 +96,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--tasks", default=",".join(PAPER_TASKS),
                    help=f"comma-separated registered tasks (default: {','.join(PAPER_TASKS)}; a task of your own: "
                    "import the module that calls vf_envs.register_task with --import)")  # fmt: skip
-    p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
-                   help="import MODULE first (it registers tasks or updaters of your own); repeatable")  # fmt: skip
+    add_import_argument(p)
     p.add_argument("--users", type=int, default=None, help="use only the first N users per task (a smaller sweep)")
     p.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -97,11 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     deliver_ctrl_c_from_callbacks()
     cli_logging("vf-report")
     try:
-        for module in args.imports:
-            try:
-                importlib.import_module(module)
-            except ImportError as exc:
-                raise VFError(f"--import {module}: {exc}") from exc
+        import_modules(args.imports)
         updaters = parse_updaters(args.updaters)  # after the imports: they may register updaters
         tasks = tuple(t.strip() for t in args.tasks.split(",") if t.strip())
         if not tasks or set(tasks) - set(TASKS):

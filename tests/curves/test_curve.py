@@ -897,3 +897,13 @@ def test_pickle_and_deepcopy_give_identical_evaluations(wiggle_curves, name, clo
     s = np.linspace(0.0, curve.length, 101)
     np.testing.assert_array_equal(curve.curvature(s), twin.curvature(s))
     np.testing.assert_array_equal(curve.torsion(s), twin.torsion(s))
+
+
+def test_from_samples_refuses_a_spacing_the_samples_were_not_taken_with():
+    """Found by the fuzz test: 2 samples 0.4 m apart at spacing 1e12 m once tried to allocate 114 PiB."""
+    pts = spatial_sampling(np.array([[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0628]]), 0.005).points
+    with pytest.raises(VFError, match="apart .*not spacing"):
+        Curve.from_samples(pts, 1e12)
+    with pytest.raises(VFError, match="not spacing"):
+        Curve.from_samples(pts, 0.02)  # samples 5 mm apart taken for 2 cm ones
+    assert Curve.from_samples(pts, 0.005).length == pytest.approx(0.005 * (len(pts) - 1), rel=0.02)

@@ -219,6 +219,9 @@ class Curve:
                 f"consecutive samples must be distinct and at most spacing={spacing} m apart "
                 f"(arc length k·spacing); got gaps from {gaps.min():.3g} to {gaps.max():.3g} m"
             )
+        if np.median(gaps) < 0.5 * spacing:  # SS's chords are spacing long (eq. 1), the last one at most
+            raise VFError(f"the samples are {np.median(gaps):.3g} m apart (median), not spacing={spacing} m: pass the "
+                          "spacing they were sampled with, or the recording to Curve.from_points")  # fmt: skip
         s = np.arange(pts.shape[0], dtype=np.float64) * spacing
         if times is not None:
             times = times_array(times, pts.shape[0])
