@@ -39,3 +39,26 @@ def require_gl() -> None:
 def gl() -> None:
     """Use in every test that renders off-screen: :func:`require_gl`."""
     require_gl()
+
+
+#: Set to 1 (as CI does) to make the session fail if any test was skipped: CI cannot pass by skipping.
+NO_SKIPS = "VF_NO_SKIPS"
+_skipped: list[str] = []
+
+
+def pytest_runtest_logreport(report) -> None:
+    if report.skipped and not hasattr(report, "wasxfail"):  # xfail is reported as a skip; it is not one
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        _skipped.append(f"{report.nodeid}: {reason}")
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    if os.environ.get(NO_SKIPS) == "1" and _skipped and exitstatus == 0:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    if os.environ.get(NO_SKIPS) == "1" and _skipped:
+        terminalreporter.section(f"{NO_SKIPS}=1: skipped tests fail the session")
+        for line in _skipped:
+            terminalreporter.write_line(line)

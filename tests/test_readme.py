@@ -129,11 +129,19 @@ def test_not_run_markers_have_reasons():
     print(f"{len(BLOCKS)} Python blocks, {len(skipped)} marked not-run: " + ", ".join(b.id for b in skipped))
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[b.id for b in BLOCKS])
+def test_not_run_blocks_are_valid_python():
+    """A block that cannot run here (a viewer window) is still compiled, so a typo shows."""
+    for block in BLOCKS:
+        if block.not_run is not None:
+            compile(block.code, block.id, "exec")
+
+
+RUNNABLE = [b for b in BLOCKS if b.not_run is None]
+
+
+@pytest.mark.parametrize("block", RUNNABLE, ids=[b.id for b in RUNNABLE])
 def test_example_runs(block: Block, tmp_path):
     """The block runs as pasted in a fresh interpreter, in an empty directory."""
-    if block.not_run is not None:
-        pytest.skip(f"not-run: {block.not_run or '(no reason given)'}")
     script = tmp_path / f"{_slug(block.path.stem)}_{_slug(block.section)}_{block.index}.py"
     script.write_text(block.code, encoding="utf-8")
     env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
