@@ -219,7 +219,8 @@ def test_vf_report_argument_parsing(monkeypatch, tmp_path_factory, capsys, argv)
 
     monkeypatch.setattr(cli, "run_sweep", reached)
     out = str(tmp_path_factory.mktemp("report"))
-    argv = [a if a != "--out" else "--out" for a in argv]
+    # Whatever follows --out is replaced by a temporary directory: the sweep must not write where the test runs.
+    argv = [out if k > 0 and argv[k - 1] == "--out" else a for k, a in enumerate(argv)]
     try:
         code = cli.main([*argv, "--out", out] if "--out" not in argv else argv)
     except _Reached:
