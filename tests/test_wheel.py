@@ -121,6 +121,10 @@ def _read_only_install(dist, tmp_path):
     program = "import gymnasium as gym, vf_envs; e = gym.make('vf_envs/CenterReaching-v0', updater='gn'); " \
               "e.reset(seed=0); e.step(e.action_space.sample())"  # fmt: skip
     cmd = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups", str(venv / "bin" / "python"), "-c", program]
+    probe = subprocess.run([*cmd[:-1], "import numpy, mujoco, gymnasium"], cwd=home, env=env, capture_output=True,
+                           text=True, timeout=120)  # fmt: skip
+    assert probe.returncode == 0, ("the dependencies must be readable by another user (a virtual environment in a "
+                                   "directory with mode 755, as .ci/run makes it): " + probe.stderr[-1000:])  # fmt: skip
     for _ in range(2):
         done = subprocess.run(cmd, cwd=home, env=env, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stderr[-3000:]
