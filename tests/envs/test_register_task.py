@@ -122,3 +122,15 @@ def test_bad_tasks_are_refused():
         vf_envs.register_task(int)
     with pytest.raises(VFError, match="unknown task"):
         vf_envs.env_id("juggling")
+
+
+def test_a_task_with_an_unknown_camera_is_refused_at_registration():
+    from vf_envs.envs.tasks import TargetFollowingTask
+
+    class Blurry(TargetFollowingTask):
+        name = "blurry_following"
+        env_name = "BlurryFollowing"
+        camera = "fisheye"
+
+    with pytest.raises(VFError, match="camera must be one of .*oblique.*fisheye"):
+        vf_envs.register_task(Blurry)

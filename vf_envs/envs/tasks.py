@@ -280,6 +280,10 @@ def add_task(cls: type[Task]) -> type[Task]:
         raise VFError(f"a task needs a lower-case identifier as its name, got {cls.name!r}")
     if not cls.env_name or not cls.env_name.isidentifier():
         raise VFError(f"task {cls.name!r} needs an env_name (the id is vf_envs/<env_name>-v0), got {cls.env_name!r}")
+    from vf_envs.sim.panda import CAMERAS
+
+    if cls.camera not in CAMERAS:
+        raise VFError(f"task {cls.name!r}: camera must be one of {', '.join(CAMERAS)}, got {cls.camera!r}")
     if cls.name in TASKS and TASKS[cls.name] is not cls:
         raise VFError(f"task name {cls.name!r} is already registered to {TASKS[cls.name].__qualname__}")
     taken = {t.env_name: t for t in TASKS.values()}

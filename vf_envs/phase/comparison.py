@@ -16,6 +16,7 @@ without a robot in the loop:
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -132,7 +133,8 @@ def compare_updaters(
                 follow_peak_sdot_m_s=float(np.abs(f.sdot).max()),
                 follow_dsj_s_integral=dimensionless_squared_jerk(f.s, sample_dt, path.length),
                 follow_dsj_s_sum_1khz=dimensionless_squared_jerk(f.s, sample_dt, path.length, form="sum"),
-                follow_mean_iterations=float(f.iterations[f.iterations > 0].mean()),
+                follow_mean_iterations=(float(f.iterations[f.iterations > 0].mean()) if (f.iterations > 0).any()
+                                        else math.nan),  # no iterations ("gc"): NaN, without numpy's warning
                 median_update_us=float(np.median(timing)),
             )
         )
