@@ -1,6 +1,7 @@
 """Fuzzing the public entry points: a generated input gives a correct result or a VFError, never another exception.
 
-Hypothesis draws 200 inputs per entry point (``FUZZ``; set ``VF_FUZZ_EXAMPLES`` for a deeper run). Each call
+Hypothesis draws 200 inputs per entry point (``FUZZ``; set ``VF_FUZZ_EXAMPLES`` for a deeper run; the fits of
+plausible recordings draw 40 in the default tier and 200 in the slow one). Each call
 must also end within ``LIMIT`` seconds, a curve fit within ``CURVE_LIMIT`` (bounds against hangs, far above the
 typical time, so that a busy machine does not fail them). Inputs mix valid values, edge cases (0, negative, NaN,
 inf, huge, empty) and wrong types.
@@ -76,12 +77,27 @@ def _check_curve(curve, recording, dx):
     assert curve.length <= 1.01 * path + dx
 
 
-@FUZZ
-@given(plausible, good_spacing)
-def test_curve_from_plausible_recordings(pts, dx):
+def _plausible_recording(pts, dx):
     out = _call(Curve.from_points, pts, dx, limit=CURVE_LIMIT)
     if isinstance(out, Curve):
         _check_curve(out, pts, dx)
+
+
+#: Plausible recordings in the default tier: each is a real fit (up to 8 s), so the full EXAMPLES run is slow-marked.
+QUICK_EXAMPLES = min(EXAMPLES, 40)
+
+
+@settings(FUZZ, max_examples=QUICK_EXAMPLES)
+@given(plausible, good_spacing)
+def test_curve_from_plausible_recordings(pts, dx):
+    _plausible_recording(pts, dx)
+
+
+@pytest.mark.slow
+@FUZZ
+@given(plausible, good_spacing)
+def test_curve_from_plausible_recordings_in_depth(pts, dx):
+    _plausible_recording(pts, dx)
 
 
 @FUZZ
