@@ -90,7 +90,7 @@ from vf_envs.phase.base import Diagnostics, PhaseState, PhaseUpdater, UpdaterCon
 from vf_envs.phase.comparison import time_updates
 from vf_envs.phase.registry import get_updater_class, make_updater
 from vf_envs.phase.replay import ReplayResult, replay
-from vf_envs.phase.scenarios import Motion, chord_pass
+from vf_envs.phase.scenarios import Motion, arc_centre_pass
 
 __all__ = [
     "PROPERTIES",
@@ -617,7 +617,7 @@ def check_near_eds(subject: _Subject) -> str:
                         _fail(f"EE held at {where} from s0 = {s0:g}: state {st} at update {k}, not finite in [0, L]")
     upd = subject.make()
     offset, speed = 0.001, 0.05
-    chord = chord_pass(arc.osculating_center(arc.length / 2), [0.0, 1.0, 0.0], [offset, 0.0, 0.0], 0.06, speed, upd.dt)
+    chord = arc_centre_pass(arc, offset, speed, upd.dt)
     with _scenario("EE crossing the arc's centre"):
         r = replay(upd, arc, chord.x, chord.xdot, arc.closest(chord.x[0]).s)
     _require(np.isfinite(np.c_[r.s, r.sdot, r.sddot]).all(), "EE crossing the arc's centre: a state is not finite")

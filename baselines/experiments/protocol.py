@@ -77,9 +77,10 @@ def task_updaters(task: str, updaters: Sequence[str] | None = None) -> tuple[str
     own = tuple(make_task(task).updaters)
     if updaters is None:
         return own
-    from vf_envs.phase.registry import get_updater_class
+    from vf_envs.phase import builtin_updaters
 
-    yours = [u for u in updaters if u not in own and not get_updater_class(u).__module__.startswith("vf_envs.")]
+    builtin = builtin_updaters()
+    yours = [u for u in updaters if u not in own and u not in builtin]
     return tuple(u for u in own if u in updaters) + tuple(dict.fromkeys(yours))
 
 

@@ -204,10 +204,9 @@ def test_an_updater_of_ones_own_runs_on_every_task_and_the_built_in_list_stays_t
     pairs = {(s.task, s.updater) for s in specs}
     assert pairs == {("center_reaching", "gn"), ("center_reaching", "mine"), ("target_following", "gn"),
                      ("target_following", "vm"), ("target_following", "mine")}  # fmt: skip
-    package = tuple(u for u in registry.available_updaters()
-                    if registry.get_updater_class(u).__module__.startswith("vf_envs."))  # fmt: skip
+    assert "mine" in registry.available_updaters() and "mine" not in registry.builtin_updaters()
     default = {(s.task, s.updater) for s in PROTOCOLS["quick"].runs(population, 0, None)}
-    assert default == {(s.task, s.updater) for s in PROTOCOLS["quick"].runs(population, 0, package)}
+    assert default == {(s.task, s.updater) for s in PROTOCOLS["quick"].runs(population, 0, registry.builtin_updaters())}
 
 
 def test_vf_report_imports_an_updater_of_ones_own_in_its_workers(tmp_path):

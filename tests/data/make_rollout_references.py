@@ -18,7 +18,7 @@ import numpy as np
 
 import vf_envs  # noqa: F401
 from vf_envs._io import atomic_write
-from vf_envs.phase import available_updaters, make_updater
+from vf_envs.phase import builtin_updaters
 from vf_envs.registration import ENV_IDS
 
 #: Agent steps per rollout (20 ms each: 5 s).
@@ -46,8 +46,7 @@ def cases() -> list[tuple[str, str]]:
 
     Updaters registered by other test modules (defined in ``tests``) have no reference.
     """
-    own = [u for u in available_updaters() if type(make_updater(u)).__module__.startswith("vf_envs.")]
-    return [(env_id, upd) for env_id in ENV_IDS for upd in own]
+    return [(env_id, upd) for env_id in ENV_IDS for upd in builtin_updaters()]
 
 
 def rollout(env_id: str, updater: str, seed: int = 0) -> dict[str, np.ndarray]:

@@ -401,7 +401,7 @@ class VirtualFixtureEnv(gym.Env):
     def _check_goal(self) -> None:
         """A fixed goal (center reaching) must lie in the workspace and in the arm's reach."""
         goal = np.asarray(self.task.target(self.curve, 0.0), dtype=np.float64)
-        distance = float(np.linalg.norm(goal - self.curve.samples.mean(axis=0)))
+        distance = float(np.linalg.norm(goal - self.origin))  # the task origin: the centroid of the curve
         if distance > self.workspace_radius:
             raise VFError(f"the {self.task.name} goal of this curve lies {distance:.3g} m from the curve's centroid, "
                           f"outside the workspace (workspace_radius={self.workspace_radius} m): the curve has no "

@@ -20,7 +20,13 @@ gc         none: gravity compensation, no fixture       Sec. IV-C
 """
 
 from vf_envs.phase.base import Diagnostics, PhaseState, PhaseUpdater, UpdaterConfig
-from vf_envs.phase.registry import available_updaters, get_updater_class, make_updater, register_updater
+from vf_envs.phase.registry import (
+    available_updaters,
+    builtin_updaters,
+    get_updater_class,
+    make_updater,
+    register_updater,
+)
 
 # Importing the built-in updaters registers them.
 from vf_envs.phase.analytic import AnalyticRateConfig, AnalyticRateUpdater  # noqa: E402  isort: skip
@@ -51,6 +57,7 @@ __all__ = [
     "VirtualMechanismConfig",
     "VirtualMechanismUpdater",
     "available_updaters",
+    "builtin_updaters",
     "get_updater_class",
     "make_updater",
     "register_updater",

@@ -29,7 +29,7 @@ from vf_envs.metrics import dimensionless_squared_jerk
 from vf_envs.phase.base import PhaseUpdater
 from vf_envs.phase.registry import make_updater
 from vf_envs.phase.replay import replay
-from vf_envs.phase.scenarios import Motion, chord_pass, delayed_follow
+from vf_envs.phase.scenarios import Motion, arc_centre_pass, delayed_follow
 
 #: Sample period of both scenarios: the 1 kHz control rate [s].
 SAMPLE_DT = 0.001
@@ -105,8 +105,7 @@ def compare_updaters(
     sample_dt = SAMPLE_DT
     arc = library.arc()
     path = library.monitor_path()
-    centre = arc.osculating_center(arc.length / 2)
-    chord = chord_pass(centre, [0.0, 1.0, 0.0], [offset, 0.0, 0.0], 0.06, pass_speed, sample_dt)
+    chord = arc_centre_pass(arc, offset, pass_speed, sample_dt)
     follow = delayed_follow(path, follow_speed, sample_dt, delay=0.2, wobble=0.01, noise=0.005, seed=seed)
     follow_exact = np.array([path.closest(x).s for x in follow.x[::10]])
     chord_exact = np.array([arc.closest(x).s for x in chord.x])

@@ -15,7 +15,7 @@ from typing import Any, TypeVar
 from vf_envs.errors import VFError
 from vf_envs.phase.base import PhaseUpdater
 
-__all__ = ["available_updaters", "get_updater_class", "make_updater", "register_updater"]
+__all__ = ["available_updaters", "builtin_updaters", "get_updater_class", "make_updater", "register_updater"]
 
 _REGISTRY: dict[str, type[PhaseUpdater]] = {}
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -46,6 +46,11 @@ def register_updater(name: str) -> Callable[[U], U]:
 def available_updaters() -> tuple[str, ...]:
     """Names of all registered updaters, sorted."""
     return tuple(sorted(_REGISTRY))
+
+
+def builtin_updaters() -> tuple[str, ...]:
+    """Names of the updaters this package registers, sorted (those of one's own, defined elsewhere, left out)."""
+    return tuple(name for name in available_updaters() if _REGISTRY[name].__module__.startswith("vf_envs."))
 
 
 def get_updater_class(name: str) -> type[PhaseUpdater]:

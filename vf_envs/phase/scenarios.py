@@ -15,7 +15,7 @@ import numpy as np
 from vf_envs._validation import nonnegative_float, positive_float, vector3
 from vf_envs.curves import Curve
 
-__all__ = ["Motion", "chord_pass", "delayed_follow", "hold", "tracking_lag"]
+__all__ = ["Motion", "arc_centre_pass", "chord_pass", "delayed_follow", "hold", "tracking_lag"]
 
 
 class Motion(NamedTuple):
@@ -44,6 +44,19 @@ def chord_pass(
     t = np.arange(n) * dt
     x = c + o + (speed * t - half_length)[:, None] * u
     return Motion(t, x, np.tile(speed * u, (n, 1)))
+
+
+def arc_centre_pass(arc: Curve, offset: float = 0.001, speed: float = 0.05, dt: float = 0.001,
+                    half_length: float = 0.06) -> Motion:  # fmt: skip
+    """The EE crossing ``arc`` along y, ``offset`` [m] along x from its middle point's osculating centre.
+
+    :func:`chord_pass` through the EDS of the center-reaching arc (paper
+    Fig. 1): there the nearest point swings across the arc at about r v/ε
+    (eq. 10). The updater comparison and :func:`vf_envs.testing.check_near_eds`
+    replay it.
+    """
+    centre = arc.osculating_center(arc.length / 2)
+    return chord_pass(centre, [0.0, 1.0, 0.0], [offset, 0.0, 0.0], half_length, speed, dt)
 
 
 def delayed_follow(
