@@ -66,7 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the users and of every run (default 0)")
     p.add_argument("--out", type=Path, default=Path("reports/latest"), help="output directory (default reports/latest)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    p.add_argument("--updaters", default=",".join(ALL_UPDATERS),
+    p.add_argument("--updaters", default=None,
                    help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: each task's own: gn,lqt in "
                    "center reaching, gn,lqt,vm,gc in target following); an updater of your own (--import) runs on "
                    "every task")  # fmt: skip
@@ -112,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     cli_logging("vf-report")
     try:
         import_modules(args.imports)
-        updaters = parse_updaters(args.updaters)  # after the imports: they may register updaters
+        # After the imports: they may register updaters. None: each task's own.
+        updaters = None if args.updaters is None else parse_updaters(args.updaters)
         tasks = tuple(t.strip() for t in args.tasks.split(",") if t.strip())
         if not tasks or set(tasks) - set(TASKS):
             bad = ", ".join(sorted(set(tasks) - set(TASKS))) or "(empty)"
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         config = {
             "protocol": protocol.__dict__,
             "seed": args.seed,
-            "updaters": updaters,
+            "updaters": list(dict.fromkeys(s.updater for s in specs)),  # those that run, in order
             "settings": report_settings(settings, tasks),
             "operator": args.operator,
             "runs": len(specs),
