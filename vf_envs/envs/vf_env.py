@@ -394,7 +394,8 @@ class VirtualFixtureEnv(gym.Env):
         """Refuse a closed curve unless told to treat it as open (``closed_curve``)."""
         gap = float(np.linalg.norm(self.curve.position(self.curve.length) - self.curve.position(0.0)))
         if gap < CLOSED_GAP and closed_curve == "refuse":
-            raise VFError(f"the curve {self.curve.source or ''!s} is closed (its ends are {1e3 * gap:.1f} mm apart): "
+            named = f" ({self.curve.source})" if self.curve.source else ""
+            raise VFError(f"the curve{named} is closed (its ends are {1e3 * gap:.1f} mm apart): "
                           "the phase runs over [0, L] and does not wrap, so after one lap the fixture would hold the "
                           "hand at the seam. Pass closed_curve='open' to use it with that seam, or an open curve")  # fmt: skip
 
