@@ -40,6 +40,7 @@ configuration) and ``normalization.npz`` (the observation statistics,
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import json
 import math
@@ -84,6 +85,7 @@ __all__ = [
     "intended_jerk",
     "make_training_env",
     "observation_for",
+    "policy_digest",
     "ppo_config",
     "train",
 ]
@@ -394,7 +396,7 @@ class HumanObserver:
         self.subgoal: np.ndarray | None = None
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Policy observation (15,) float32 from one env observation."""
+        """Policy observation (OBS_DIM,) float32 from one env observation."""
         obs = np.asarray(obs, dtype=np.float64)
         x, xd, goal, force = obs[OBS.ee_position], obs[OBS.ee_velocity], obs[OBS.target], obs[OBS.force]
         if self.start is None:
@@ -844,6 +846,25 @@ def _build_policy(meta: dict[str, Any], weights_path: Path) -> Any:
         raise VFError(f"{weights_path}: not the weights of a {ppo['net_arch']} policy written by vf-train ({first})") from exc
     policy.set_training_mode(False)
     return policy
+
+
+def policy_digest(directory: str | os.PathLike[str]) -> str:
+    """SHA-256 (hex) of what a trained operator acts with: its weights, its statistics and its configuration.
+
+    ``config.json`` counts without its ``calibration`` (measured after training, written by
+    ``scripts/eval_operators.py --record``). A sweep stores the digest in each learned run's id, so a
+    policy re-trained or re-shipped into the same place runs anew instead of reusing the old runs.
+    """
+    directory = Path(directory)
+    missing = [name for name in POLICY_FILES if not (directory / name).is_file()]
+    if missing:
+        raise VFError(f"{directory} holds no trained operator ({', '.join(missing)} missing; vf-train writes them)")
+    meta = _read_meta(directory)
+    meta.pop("calibration", None)
+    digest = hashlib.sha256(json.dumps(meta, sort_keys=True).encode())
+    for name in POLICY_FILES[1:]:
+        digest.update(b"\0" + name.encode() + b"\0" + (directory / name).read_bytes())
+    return digest.hexdigest()
 
 
 class PPOOperator:

@@ -10,6 +10,12 @@ center reaching, with their target ranges. Re-running resumes the sweeps.
 
     python scripts/eval_operators.py                      # quick protocol, seed 0
     python scripts/eval_operators.py --seeds 0,1,2 --record
+    python scripts/eval_operators.py --policy target_following=runs/tf --record   # a policy of your own
+
+``--record`` writes the ratios into the ``config.json`` of each policy
+evaluated (``calibration``): the shipped ones, or those given with
+``--policy``. That key does not enter the policy's digest
+(``baselines.ppo.policy_digest``), so the recorded runs stay valid.
 """
 
 from __future__ import annotations
@@ -22,7 +28,8 @@ from pathlib import Path
 
 from baselines.experiments import cli
 from baselines.experiments.calibration import CALIBRATION_TARGETS
-from baselines.ppo import SHIPPED_POLICIES, shipped_policy_dir
+from baselines.ppo import SHIPPED_POLICIES, policy_digest, shipped_policy_dir
+from vf_envs import VFError
 from vf_envs._io import atomic_write, json_safe
 
 
@@ -42,18 +49,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--protocol", default="quick", choices=("quick", "paper"))
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     parser.add_argument("--out", type=Path, default=Path("reports/eval_operators"))
+    parser.add_argument("--tasks", default=",".join(SHIPPED_POLICIES),
+                        help=f"comma-separated tasks to evaluate (default {','.join(SHIPPED_POLICIES)})")
+    parser.add_argument("--users", type=int, default=None, help="only the first N users per task (a smaller check)")
+    parser.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
+    cli.add_policy_argument(parser)
     parser.add_argument("--record", action="store_true",
-                        help="write the measured ratios into the shipped policies' config.json (calibration)")  # fmt: skip
+                        help="write the measured ratios into each evaluated policy's config.json (calibration): the "
+                        "shipped ones, or those of --policy")  # fmt: skip
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
+    try:
+        policies = cli.parse_policies(args.policies, "both")
+    except VFError as exc:
+        parser.error(str(exc))
+    tasks = tuple(dict.fromkeys(t.strip() for t in args.tasks.split(",") if t.strip()))
+    if not tasks or set(tasks) - set(SHIPPED_POLICIES):
+        parser.error(f"--tasks: choose from {', '.join(SHIPPED_POLICIES)}, got {args.tasks!r}")
+    unknown = sorted(set(policies) - set(tasks))
+    if unknown:
+        parser.error(f"--policy: the evaluation runs {', '.join(tasks)}, not {', '.join(unknown)}")
     per_seed: dict[int, list[dict]] = {}
     for seed in args.seeds:
         out = args.out / f"seed_{seed}"
         report_args = ["--operator", "both", "--protocol", args.protocol, "--seed", str(seed), "--out", str(out),
                        "--no-figures"] + (["--workers", str(args.workers)] if args.workers is not None else []) + (
-                       ["--no-progress"] if args.no_progress else [])  # fmt: skip
+                       ["--no-progress"] if args.no_progress else []) + [
+                       f"--policy={task}={directory}" for task, directory in policies.items()] + [
+                       "--tasks", ",".join(tasks)] + (["--users", str(args.users)] if args.users is not None else []) + (
+                       ["--duration", str(args.duration)] if args.duration is not None else [])  # fmt: skip
         status = cli.main(report_args)
         if status != 0:
             print(f"eval_operators: vf-report {' '.join(report_args)} failed (status {status})", file=sys.stderr)
@@ -81,17 +107,22 @@ def main(argv: list[str] | None = None) -> int:
     held = sum(t["within"] for t in table)
     total = sum(t["seeds"] for t in table)
     print(f"{held} of {total} ratios within their targets")
-    result = {"protocol": args.protocol, "seeds": args.seeds, "targets": [t.__dict__ for t in CALIBRATION_TARGETS],
+    evaluated = {task: {"directory": str(Path(policies[task]).resolve()) if task in policies else "shipped",
+                        "digest": policy_digest(policies.get(task) or shipped_policy_dir(task))}
+                 for task in tasks}  # fmt: skip
+    result = {"protocol": args.protocol, "seeds": args.seeds, "policies": evaluated,
+              "targets": [t.__dict__ for t in CALIBRATION_TARGETS],
               "table": table, "command": "python scripts/eval_operators.py " + " ".join(argv or sys.argv[1:])}  # fmt: skip
     args.out.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out / "calibration.json") as fh:
         json.dump(json_safe(result), fh, indent=1, allow_nan=False)
     print(f"wrote {args.out / 'calibration.json'}")
     if args.record:
-        for task in SHIPPED_POLICIES:
-            path = shipped_policy_dir(task) / "config.json"
+        for task in tasks:
+            path = (Path(policies[task]) if task in policies else shipped_policy_dir(task)) / "config.json"
             meta = json.loads(path.read_text())
             meta["calibration"] = {**{k: result[k] for k in ("protocol", "seeds", "command")},
+                                   "policy_digest": evaluated[task]["digest"],
                                    "table": [t for t in table if t["task"] == task]}  # fmt: skip
             with atomic_write(path) as fh:
                 json.dump(json_safe(meta), fh, indent=2, allow_nan=False)

@@ -40,6 +40,31 @@ def import_modules(modules: list[str]) -> None:
             raise VFError(f"--import {module}: {exc}") from exc
 
 
+def add_policy_argument(p: argparse.ArgumentParser) -> None:
+    """``--policy TASK=DIR`` (repeatable): the learned users of TASK act with a policy of one's own."""
+    p.add_argument("--policy", dest="policies", action="append", default=[], metavar="TASK=DIR",
+                   help="with --operator ppo or both: the learned users of TASK act with the policy that vf-train "
+                   "wrote in DIR instead of the shipped one; repeatable")  # fmt: skip
+
+
+def parse_policies(items: list[str], operator: str) -> dict[str, str]:
+    """{task: directory} of ``--policy TASK=DIR`` options; a VFError for a malformed one or one without learned users."""
+    policies: dict[str, str] = {}
+    for item in items:
+        task, sep, directory = item.partition("=")
+        task = task.strip()
+        if not sep or not task or not directory:
+            raise VFError(f"--policy takes TASK=DIR (a task and the directory vf-train wrote), got {item!r}")
+        if task not in TASKS:
+            raise VFError(f"--policy: unknown task {task!r}; registered: {', '.join(TASKS)}")
+        if task in policies:
+            raise VFError(f"--policy: {task} is given twice")
+        policies[task] = directory
+    if policies and operator == "scripted":
+        raise VFError("--policy is for learned users: add --operator ppo or --operator both")
+    return policies
+
+
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:
     """``--backend`` and ``--address`` (vf-report and vf-atlas); check them with :func:`check_backend_arguments`."""
     p.add_argument("--backend", default="local", choices=BACKENDS,
@@ -72,6 +97,7 @@ def _parser() -> argparse.ArgumentParser:
                    "every task")  # fmt: skip
     p.add_argument("--operator", default="scripted", choices=("scripted", "ppo", "both"),
                    help="simulated users: scripted human models, shipped PPO policies, or both (default scripted)")  # fmt: skip
+    add_policy_argument(p)
     p.add_argument("--reference", default="relative", choices=SETTINGS["reference"],
                    help="admittance form: relative = M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + K(μ̂-μ) = F with μ̇, μ̈ of eq. 4 (default); "
                    "static = eq. 17 as printed")  # fmt: skip
@@ -121,11 +147,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.workers is not None and args.workers < 1:
             raise VFError(f"--workers must be >= 1, got {args.workers}")
         check_backend_arguments(args)
+        policies = parse_policies(args.policies, args.operator)
         protocol = PROTOCOLS[args.protocol].override(args.users, args.duration, tasks=tasks)
         population = sample_population(args.seed, n=protocol.n_users)
         kinds = ("scripted", "ppo") if args.operator == "both" else (args.operator,)
         settings = {name: getattr(args, name) for name in SETTINGS}
-        specs = [s for kind in kinds for s in protocol.runs(population, args.seed, updaters, operator=kind, **settings)]
+        specs = [s for kind in kinds
+                 for s in protocol.runs(population, args.seed, updaters, operator=kind, policies=policies, **settings)]
         if not specs:
             raise VFError("the selection leaves no runs")
         config = {
@@ -134,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
             "updaters": list(dict.fromkeys(s.updater for s in specs)),  # those that run, in order
             "settings": report_settings(settings, tasks),
             "operator": args.operator,
+            "policies": {s.task: {"directory": s.policy or "shipped", "digest": s.policy_digest}
+                         for s in specs if s.operator == "ppo"},  # fmt: skip
             "runs": len(specs),
             "population": [{"user": u.user_id, "expertise": u.expertise, "dominant_hand": u.dominant_hand}
                            for u in population],  # fmt: skip

@@ -18,14 +18,17 @@ the protocol sets one.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import os
+import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from vf_envs import VFError
 from vf_envs.envs.tasks import make_task
 
-__all__ = ["CURVE_SETS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "parse_updaters",
-           "task_updaters"]
+__all__ = ["CURVE_SETS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "learned_policy",
+           "parse_updaters", "task_updaters"]
 
 #: ``--curves`` choices: the tasks' demonstrated default curves, or the exact shapes they demonstrate.
 CURVE_SETS = ("demonstrated", "exact")
@@ -51,6 +54,34 @@ MIN_DURATION, MAX_DURATION = 0.2, 3600.0
 
 #: The paper's two tasks (Sec. IV-B, IV-C), the default of every protocol.
 PAPER_TASKS = ("center_reaching", "target_following")
+
+
+_HEX = re.compile(r"[0-9a-f]{64}")
+
+
+def learned_policy(task: str, directory: str | os.PathLike[str] | None = None) -> dict[str, str]:
+    """{"policy": directory, "policy_digest": digest} of the policy a learned run of ``task`` acts with.
+
+    ``directory`` None: the task's shipped policy (``"policy": ""``); else a directory written by
+    ``vf-train`` for that task, kept as an absolute path (the sweep's workers open it there). A
+    VFError names a task with no shipped policy, a directory that holds none, or one trained for
+    another task.
+    """
+    from baselines.ppo import SHIPPED_POLICIES, _read_meta, policy_digest, shipped_policy_dir
+
+    if directory is None:
+        if task not in SHIPPED_POLICIES:
+            raise VFError(f"no policy is shipped for {task} (shipped: {', '.join(SHIPPED_POLICIES)}); give the "
+                          f"directory vf-train wrote (vf-report --policy {task}=DIR)")  # fmt: skip
+        return {"policy": "", "policy_digest": policy_digest(shipped_policy_dir(task))}
+    path = Path(directory).expanduser().resolve()
+    if not path.is_dir():
+        raise VFError(f"policy for {task}: {str(directory)!r} is not a directory (vf-train --out writes one)")
+    digest = policy_digest(path)
+    trained_for = _read_meta(path)["task"]
+    if trained_for != task:
+        raise VFError(f"policy for {task}: {str(directory)!r} was trained for {trained_for}")
+    return {"policy": str(path), "policy_digest": digest}
 
 
 def parse_updaters(text: str, option: str = "--updaters") -> tuple[str, ...]:
@@ -115,6 +146,13 @@ class RunSpec:
             1 ms; docs/design.md §3), and the solve runs every Δt.
         lqt_weights: "paper" (the task's Q of Sec. IV-B/C) or "x<k>" (c1, c2,
             c3 multiplied by k, which is R divided by k).
+        policy: learned runs: the directory of the policy ("": the task's
+            shipped one, ``baselines/policies/<task>/``).
+        policy_digest: learned runs: the policy's
+            :func:`~baselines.ppo.policy_digest`, which the run id carries
+            (its first 12 digits), so that a re-trained or re-shipped policy
+            runs anew instead of reusing the old runs; :func:`learned_policy`
+            gives both.
     """
 
     task: str
@@ -132,11 +170,21 @@ class RunSpec:
     reaching_goal: str = "equidistant"
     lqt_dt: str = "0.01"
     lqt_weights: str = "paper"
+    policy: str = ""
+    policy_digest: str = ""
 
     def __post_init__(self) -> None:
         for name, allowed in SETTINGS.items():
             if getattr(self, name) not in allowed:
                 raise VFError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        for name in ("policy", "policy_digest"):
+            value = getattr(self, name)
+            if not isinstance(value, str):
+                raise VFError(f"{name} must be a string, got {value!r}")
+            if value and self.operator != "ppo":
+                raise VFError(f"{name} is for learned (operator='ppo') runs, got {value!r} for a {self.operator} run")
+        if self.policy_digest and not _HEX.fullmatch(self.policy_digest):
+            raise VFError(f"policy_digest must be a SHA-256 in hex (baselines.ppo.policy_digest), got {self.policy_digest!r}")
 
     def canonical(self) -> RunSpec:
         """The same run with the settings that do not concern it at their defaults (as its id already has them)."""
@@ -148,6 +196,8 @@ class RunSpec:
         """File-name-safe unique name (settings that differ from the defaults are appended)."""
         relevant = [name for name in SETTINGS if name not in _APPLIES or _APPLIES[name](self)]
         suffix = "".join(f"-{getattr(self, name)}" for name in relevant if getattr(self, name) != SETTINGS[name][0])
+        if self.policy_digest:
+            suffix += f"-pol{self.policy_digest[:12]}"
         return (f"{self.task}-{self.updater}-{self.operator}-u{self.user:02d}-{self.hand}"
                 f"-r{self.repetition}-s{self.seed}-{self.duration:g}s{suffix}")  # fmt: skip
 
@@ -184,26 +234,35 @@ class Protocol:
         return tuple(sorted(novices + experts))
 
     def runs(self, population: tuple, seed: int, updaters: tuple[str, ...] | None = None,
-             operator: str = "scripted", **settings: str) -> list[RunSpec]:  # fmt: skip
+             operator: str = "scripted", policies: Mapping[str, str] | None = None,
+             **settings: str) -> list[RunSpec]:  # fmt: skip
         """Every run of the protocol; run seeds derive from ``seed`` and the run's place.
 
         ``settings``: the modelling choices of :data:`SETTINGS` (defaults for those not given).
+        ``policies``: learned runs, {task: directory of a policy trained by ``vf-train``} where
+        it is not the task's shipped one (:func:`learned_policy`).
         """
         unknown = sorted(set(settings) - set(SETTINGS))
         if unknown:
             raise VFError(f"unknown setting(s) {', '.join(unknown)}; valid: {', '.join(SETTINGS)}")
         if self.repetitions > 9 or self.n_users > 100:
             raise VFError("run seeds are unique for at most 9 repetitions and 100 users")
+        policies = dict(policies or {})
+        stray = sorted(set(policies) - set(self.tasks))
+        if stray:
+            raise VFError(f"a policy is given for {', '.join(stray)}, which the sweep does not run "
+                          f"(its tasks: {', '.join(self.tasks)})")  # fmt: skip
         specs = []
         for index, task in enumerate(self.tasks):
             users, duration, hands = self.plan(task, population)
+            learned = learned_policy(task, policies.get(task)) if operator == "ppo" else {}
             for updater in task_updaters(task, updaters):
                 for user in users:
                     for h, hand in enumerate(hands):
                         for rep in range(self.repetitions):
                             run_seed = seed * 100_000 + user * 1_000 + h * 100 + rep * 10 + index
                             specs.append(RunSpec(task, updater, user, hand, rep, run_seed, duration, operator,
-                                                 **settings).canonical())  # fmt: skip
+                                                 **settings, **learned).canonical())  # fmt: skip
         return specs
 
     def override(self, max_users: int | None = None, duration: float | None = None,

@@ -677,6 +677,8 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
                             for k, s in summaries.items()}  # fmt: skip
     if len(kinds) > 1:
         summary["calibration"] = calibration(summary["operators"])
+    if config.get("policies"):  # the learned users' policies: {task: {"directory", "digest"}}
+        summary["policies"] = config["policies"]
     with atomic_write(out / "summary.json") as fh:
         json.dump(json_safe(summary), fh, indent=2, allow_nan=False)
     figure_names = []
@@ -695,6 +697,10 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
     lines += [f"Simulated Panda under admittance guidance; operators: {', '.join(kinds)} (scripted: "
               "`baselines.scripted`; ppo: `baselines.ppo`), the same operators for every updater.", ""]  # fmt: skip
     lines += _settings_lines(settings)
+    if config.get("policies"):
+        lines += ["Learned users' policies (`--policy`; the digest is `baselines.ppo.policy_digest`): "
+                  + "; ".join(f"{task.replace('_', ' ')}: {p['directory']} ({p['digest'][:12]})"
+                              for task, p in config["policies"].items()) + ".", ""]  # fmt: skip
     if len(kinds) > 1:
         lines += _side_by_side(summaries)
         lines += calibration_lines(summary.get("calibration", []))

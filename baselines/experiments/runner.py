@@ -63,7 +63,14 @@ def _make_operator(spec: RunSpec, env: gym.Env, profile: Any) -> Any:
                                       seed=spec.seed + 1)  # fmt: skip
     if spec.operator == "ppo":
         from baselines import load_operator
+        from baselines.ppo import policy_digest, shipped_policy_dir
 
+        directory = spec.policy or shipped_policy_dir(spec.task)
+        if spec.policy_digest and policy_digest(directory) != spec.policy_digest:
+            raise VFError(f"the policy in {directory} changed after the sweep was planned (its digest is no longer "
+                          f"{spec.policy_digest[:12]}); run the sweep again")  # fmt: skip
+        if spec.policy:
+            return load_operator(path=spec.policy, seed=spec.seed + 1, profile=profile)
         return load_operator(spec.task, kind="ppo", seed=spec.seed + 1, profile=profile)
     raise VFError(f"unknown operator kind {spec.operator!r}; use 'scripted' or 'ppo'")
 
@@ -157,7 +164,7 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
         "run_id": spec.run_id,
         **{k: getattr(spec, k) for k in ("task", "updater", "operator", "reference", "curves", "lqt_x_prediction",
                                          "sensor_noise", "reaching_goal", "lqt_dt", "lqt_weights", "user", "hand",
-                                         "repetition", "seed", "duration")},  # fmt: skip
+                                         "repetition", "seed", "duration", "policy", "policy_digest")},  # fmt: skip
         "expertise": user.expertise,
         "hand_side": profile.hand,
         "failure": failure,

@@ -16,6 +16,7 @@ import vf_envs  # noqa: E402, F401
 from baselines import load_operator  # noqa: E402
 from baselines.ppo import (  # noqa: E402
     POLICY_FILES,
+    POLICY_FORMAT,
     HumanObservationConfig,
     HumanObserver,
     PPOOperator,
@@ -107,7 +108,7 @@ def test_shipped_policy_completes_an_episode(task):
     profile = sample_population(0)[2].profile("non_dominant")  # a user of the reports, never met in training
     op = load_operator(task, kind="ppo", profile=profile)
     meta = op.meta
-    assert meta["policy"]["format"] == 2 and meta["human_loop"]["population"]
+    assert meta["policy"]["format"] == POLICY_FORMAT and meta["human_loop"]["population"]
     assert set(meta["updater"].split(",")) == {"lqt", "gn", "vm", "gc"}
     env_id = "vf_envs/CenterReaching-v0" if task == "center_reaching" else "vf_envs/TargetFollowing-v0"
     env = gym.make(env_id, updater="lqt", operator_profile=profile.arm)
