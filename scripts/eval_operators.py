@@ -21,16 +21,18 @@ evaluated (``calibration``): the shipped ones, or those given with
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import sys
 from pathlib import Path
 
 from baselines.experiments import cli
-from baselines.experiments.calibration import CALIBRATION_TARGETS
+from baselines.experiments.calibration import CALIBRATION_TARGETS, bin_by_stiffness, ratios_with_stiffness
 from baselines.ppo import SHIPPED_POLICIES, policy_digest, shipped_policy_dir
 from vf_envs import VFError
 from vf_envs._io import atomic_write, json_safe
+from vf_envs.envs.tasks import make_task
 
 
 def _seeds(text: str) -> list[int]:
@@ -41,6 +43,10 @@ def _seeds(text: str) -> list[int]:
     if not seeds or min(seeds) < 0:
         raise argparse.ArgumentTypeError(f"give one or more seeds >= 0, got {text!r}")
     return seeds
+
+
+def _bin(low: float, high: float) -> str:
+    return f"< {high:.0f}" if low <= 0 else (f">= {low:.0f}" if math.isinf(high) else f"{low:.0f}-{high:.0f}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -72,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"--policy: the evaluation runs {', '.join(tasks)}, not {', '.join(unknown)}")
     per_seed: dict[int, list[dict]] = {}
+    sweep_rows: dict[int, list[dict]] = {}
     for seed in args.seeds:
         out = args.out / f"seed_{seed}"
         report_args = ["--operator", "both", "--protocol", args.protocol, "--seed", str(seed), "--out", str(out),
@@ -85,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"eval_operators: vf-report {' '.join(report_args)} failed (status {status})", file=sys.stderr)
             return status
         per_seed[seed] = json.loads((out / "summary.json").read_text()).get("calibration", [])
+        with open(out / "results.csv", newline="", encoding="utf-8") as fh:  # this sweep's rows only
+            sweep_rows[seed] = [r for r in csv.DictReader(fh) if make_task(r["task"]).moving_target]
     print(f"\nLearned / scripted, protocol {args.protocol}, seeds {','.join(map(str, args.seeds))}:")
     print(f"{'statistic':28s} {'updater':7s} " + " ".join(f"{'seed ' + str(s):>8s}" for s in args.seeds)
           + f" {'target':>11s}  within")  # fmt: skip
@@ -107,11 +116,21 @@ def main(argv: list[str] | None = None) -> int:
     held = sum(t["within"] for t in table)
     total = sum(t["seeds"] for t in table)
     print(f"{held} of {total} ratios within their targets")
+    pairs = [p for seed in args.seeds for p in ratios_with_stiffness(sweep_rows[seed], seed)]
+    by_stiffness = bin_by_stiffness(pairs)
+    if by_stiffness:
+        print("\nMean ‖F‖, learned / scripted per run, by the user's arm stiffness (target following):")
+        for fixture in (True, False):
+            line = "  ".join(f"{_bin(e['low'], e['high'])} N/m: median {e['median']:.2f}, max {e['max']:.2f} "
+                             f"({e['runs']} runs)" for e in by_stiffness if e["fixture"] is fixture)  # fmt: skip
+            if line:
+                print(f"  {'with a fixture' if fixture else 'GC (none)':15s} {line}")
     evaluated = {task: {"directory": str(Path(policies[task]).resolve()) if task in policies else "shipped",
                         "digest": policy_digest(policies.get(task) or shipped_policy_dir(task))}
                  for task in tasks}  # fmt: skip
     result = {"protocol": args.protocol, "seeds": args.seeds, "policies": evaluated,
-              "targets": [t.__dict__ for t in CALIBRATION_TARGETS],
+              "targets": [t.__dict__ for t in CALIBRATION_TARGETS], "force_by_stiffness": by_stiffness,
+              "force_ratios": pairs,
               "table": table, "command": "python scripts/eval_operators.py " + " ".join(argv or sys.argv[1:])}  # fmt: skip
     args.out.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out / "calibration.json") as fh:

@@ -12,10 +12,12 @@ users. ``vf-report --operator both`` shows the table;
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["CALIBRATION_TARGETS", "CalibrationTarget", "calibration", "calibration_lines"]
+__all__ = ["CALIBRATION_TARGETS", "STIFFNESS_EDGES", "CalibrationTarget", "bin_by_stiffness", "calibration",
+           "calibration_lines", "ratios_with_stiffness"]
 
 
 @dataclass(frozen=True)
@@ -43,7 +45,7 @@ class CalibrationTarget:
         return float(entry) if isinstance(entry, (int, float)) and not isinstance(entry, bool) else math.nan
 
 
-#: The issue's targets: ‖e‖, DSJ(ẍ) in both forms and mean ‖F‖ in target following; the reach rate in center reaching.
+#: The targets: ‖e‖, DSJ(ẍ) in both forms and mean ‖F‖ in target following; the reach rate in center reaching.
 CALIBRATION_TARGETS = (
     CalibrationTarget("target_following", "error_cm", "tracking error ‖e‖", 0.5, 2.0),
     CalibrationTarget("target_following", "dsj_x", "DSJ(ẍ), eq. 21 as printed", 1 / 3, 3.0),
@@ -90,3 +92,57 @@ def calibration_lines(rows: list[dict], learned: str = "ppo", reference: str = "
     held = sum(r["within"] for r in rows)
     lines += ["", f"{held} of {len(rows)} ratios within their targets (docs/design.md §5.3).", ""]
     return lines
+
+
+#: [N/m] Bins of the users' arm stiffness for :func:`bin_by_stiffness`: the experts' preset is 250 N/m,
+#: the novices' 400 (:class:`baselines.profiles.OperatorProfile`).
+STIFFNESS_EDGES = (300.0, 400.0)
+
+
+def ratios_with_stiffness(rows: list[dict[str, Any]], seed: int, statistic: str = "force_N", n_users: int = 10,
+                          learned: str = "ppo", reference: str = "scripted") -> list[dict[str, Any]]:  # fmt: skip
+    """Per run, the ratio learned / scripted of ``statistic`` on the same user, hand and updater, with the arm's stiffness.
+
+    ``rows``: one sweep's rows (``results.csv`` or the runner's dicts), the users from
+    ``sample_population(seed, n_users)``. Returns ``{"seed", "user", "hand", "updater", "stiffness", "ratio"}``
+    per pair of runs (pairs without a positive, finite value on both sides are left out). The learned users'
+    force grows with the stiffness of the arm, which they do not perceive (docs/design.md §5.3).
+    """
+    from baselines.profiles import sample_population
+
+    users = sample_population(seed, n=n_users)
+
+    def ident(r: dict[str, Any]) -> tuple:
+        return tuple(str(r[k]) for k in ("task", "updater", "user", "hand", "repetition"))
+
+    scripted = {ident(r): r for r in rows if r.get("operator") == reference}
+    out = []
+    for r in rows:
+        other = scripted.get(ident(r))
+        if r.get("operator") != learned or other is None:
+            continue
+        try:
+            value, base = float(r[statistic]), float(other[statistic])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if math.isfinite(value) and math.isfinite(base) and base > 0:
+            user, hand = int(r["user"]), str(r["hand"])
+            out.append({"seed": seed, "user": user, "hand": hand, "updater": str(r["updater"]),
+                        "stiffness": users[user].profile(hand).stiffness, "ratio": value / base})  # fmt: skip
+    return out
+
+
+def bin_by_stiffness(pairs: list[dict[str, Any]], edges: tuple[float, ...] = STIFFNESS_EDGES) -> list[dict[str, Any]]:
+    """:func:`ratios_with_stiffness` entries (of any seeds) binned: with a fixture or GC, and by stiffness.
+
+    One entry per non-empty bin: ``{"fixture", "low", "high", "runs", "median", "max"}`` (``low`` 0 and
+    ``high`` inf at the ends).
+    """
+    bounds = (0.0, *edges, math.inf)
+    groups: dict[tuple[bool, int], list[float]] = {}
+    for p in pairs:
+        k = next(i for i in range(len(bounds) - 1) if bounds[i] <= p["stiffness"] < bounds[i + 1])
+        groups.setdefault((p["updater"] != "gc", k), []).append(p["ratio"])
+    return [{"fixture": fixture, "low": bounds[k], "high": bounds[k + 1], "runs": len(ratios),
+             "median": statistics.median(ratios), "max": max(ratios)}
+            for (fixture, k), ratios in sorted(groups.items(), key=lambda item: (not item[0][0], item[0][1]))]  # fmt: skip

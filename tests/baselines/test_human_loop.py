@@ -12,7 +12,14 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 import vf_envs  # noqa: E402, F401
-from baselines.experiments.calibration import CALIBRATION_TARGETS, calibration, calibration_lines  # noqa: E402
+from baselines.experiments.calibration import (  # noqa: E402
+    CALIBRATION_TARGETS,
+    STIFFNESS_EDGES,
+    bin_by_stiffness,
+    calibration,
+    calibration_lines,
+    ratios_with_stiffness,
+)
 from baselines.ppo import (  # noqa: E402
     HumanLoop,
     HumanObservationConfig,
@@ -310,3 +317,29 @@ def test_calibration_ratios_and_their_verdicts():
     assert all(r["ratio"] == 1.0 and r["within"] for r in both if r["statistic"] == "reach_rate")  # they agree
     missing = calibration({"scripted": _summary(None, True, 1.0, 0.5), "ppo": _summary(1.0, 1e11, 1.0, 0.5)})
     assert all(math.isnan(r["ratio"]) and not r["within"] for r in missing if r["statistic"] in ("error_cm", "dsj_x"))
+
+
+def test_force_ratios_are_paired_per_user_and_binned_by_the_arms_stiffness():
+    users = sample_population(0)
+    stiff = {u.user_id: u.profile("dominant").stiffness for u in users}
+    soft, hard = min(stiff, key=stiff.get), max(stiff, key=stiff.get)
+    assert stiff[soft] < STIFFNESS_EDGES[0] and stiff[hard] >= STIFFNESS_EDGES[-1]
+
+    def row(user, updater, operator, force):
+        return {"task": "target_following", "updater": updater, "user": str(user), "hand": "dominant",
+                "repetition": "0", "operator": operator, "force_N": str(force)}  # fmt: skip
+
+    rows = [row(soft, "gn", "scripted", 1.0), row(soft, "gn", "ppo", 1.5),
+            row(hard, "gn", "scripted", 1.0), row(hard, "gn", "ppo", 3.0),
+            row(hard, "gc", "scripted", 2.0), row(hard, "gc", "ppo", 16.0),
+            row(soft, "gc", "scripted", 0.0), row(soft, "gc", "ppo", 1.0),   # no ratio of a zero
+            row(soft, "lqt", "ppo", 9.0)]  # fmt: skip  # no scripted run to pair with
+    pairs = ratios_with_stiffness(rows, seed=0)
+    assert sorted((p["user"], p["updater"], p["ratio"]) for p in pairs) == sorted(
+        [(soft, "gn", 1.5), (hard, "gn", 3.0), (hard, "gc", 8.0)])  # fmt: skip
+    assert {p["stiffness"] for p in pairs} == {stiff[soft], stiff[hard]}
+    bins = bin_by_stiffness(pairs + [{**pairs[0], "ratio": 2.5}])
+    fixture = [b for b in bins if b["fixture"]]
+    assert [(b["low"], b["runs"], b["median"], b["max"]) for b in fixture] == [
+        (0.0, 2, 2.0, 2.5), (STIFFNESS_EDGES[-1], 1, 3.0, 3.0)]  # fmt: skip
+    assert [(b["fixture"], b["high"], b["median"]) for b in bins if not b["fixture"]] == [(False, math.inf, 8.0)]

@@ -164,3 +164,6 @@ def test_eval_operators_records_the_calibration_in_the_policy_it_evaluated(tmp_p
     assert (shipped_policy_dir(TF) / "config.json").read_bytes() == shipped_before
     result = json.loads((tmp_path / "eval" / "calibration.json").read_text())
     assert result["policies"] == {TF: {"directory": str(mine.resolve()), "digest": digest}}
+    # One user, four updaters: three runs with a fixture and one without, each paired with its scripted run.
+    assert sorted(p["updater"] for p in result["force_ratios"]) == ["gc", "gn", "lqt", "vm"]
+    assert sum(b["runs"] for b in result["force_by_stiffness"]) == 4 and "by the user's arm stiffness" in proc.stdout
