@@ -258,8 +258,15 @@ class MotorCosts:
 
     Attributes:
         tracking_weight: per metre of error. The task: without it nothing is tracked.
+            The lower, the less accurate: with 3 the learned users tracked better than
+            the scripted ones (error ratio 0.42-0.49 on seeds 0-1 in one training), with
+            2 less so (0.45-0.85 in two; docs/design.md §5.3).
         effort_weight: per (‖F_h‖ / max_force)². Effort: keeps the hand from pushing
             harder than the task needs; with the force-rate term it sets the mean ‖F‖.
+            With 0.1, pushing 11 N cost less than 1 cm of error (0.008 against 0.03 per
+            step), and the two stiffest arms of the report's seed 2 pushed 11-12 N without
+            a fixture, against the scripted users' 1.3 N; with 1.0, 11 N costs 0.076 per
+            step, as much as 3.8 cm of error at tracking_weight 2 (docs/design.md §5.3).
         force_rate_weight: per mean ‖dF_h/dt‖ / max_force_rate. Discourages fast force
             changes (the hand's force-rate limit, :class:`vf_envs.control.ArmImpedance`).
         jerk_weight: per log(1 + (‖j‖ / jerk_scale)²). Smoothness: the larger, the
@@ -279,8 +286,8 @@ class MotorCosts:
             physics failure within about 1 s.
     """
 
-    tracking_weight: float = 3.0
-    effort_weight: float = 0.1
+    tracking_weight: float = 2.0
+    effort_weight: float = 1.0
     force_rate_weight: float = 0.05
     jerk_weight: float = 0.2
     jerk_scale: float = 1000.0
@@ -304,8 +311,11 @@ class MotorCosts:
 
 
 #: Per-task costs where the defaults of :class:`MotorCosts` do not calibrate (docs/design.md §5.3): in center
-#: reaching, tracking_weight 3 left the policy short of the goal (no reach within 1 cm); 6 is used there.
-TASK_COSTS: dict[str, MotorCosts] = {"center_reaching": MotorCosts(tracking_weight=6.0, jerk_weight=0.15)}
+#: reaching, tracking_weight 3 left the policy short of the goal (no reach within 1 cm); 6 is used there,
+#: with the effort weight its shipped policy was trained with (0.1; 1.0 is untried there).
+TASK_COSTS: dict[str, MotorCosts] = {
+    "center_reaching": MotorCosts(tracking_weight=6.0, effort_weight=0.1, jerk_weight=0.15),
+}
 
 
 def default_costs(task: str) -> MotorCosts:
