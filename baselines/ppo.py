@@ -858,6 +858,13 @@ def _build_policy(meta: dict[str, Any], weights_path: Path) -> Any:
     return policy
 
 
+def _require_policy_files(directory: Path) -> None:
+    """A VFError naming the :data:`POLICY_FILES` missing from ``directory``."""
+    missing = [name for name in POLICY_FILES if not (directory / name).is_file()]
+    if missing:
+        raise VFError(f"{directory} holds no trained operator ({', '.join(missing)} missing; vf-train writes them)")
+
+
 def policy_digest(directory: str | os.PathLike[str]) -> str:
     """SHA-256 (hex) of what a trained operator acts with: its weights, its statistics and its configuration.
 
@@ -866,9 +873,7 @@ def policy_digest(directory: str | os.PathLike[str]) -> str:
     policy re-trained or re-shipped into the same place runs anew instead of reusing the old runs.
     """
     directory = Path(directory)
-    missing = [name for name in POLICY_FILES if not (directory / name).is_file()]
-    if missing:
-        raise VFError(f"{directory} holds no trained operator ({', '.join(missing)} missing; vf-train writes them)")
+    _require_policy_files(directory)
     meta = _read_meta(directory)
     meta.pop("calibration", None)
     digest = hashlib.sha256(json.dumps(meta, sort_keys=True).encode())
@@ -894,9 +899,7 @@ class PPOOperator:
         directory = Path(directory)
         if not directory.is_dir():
             raise VFError(f"{directory} is not a directory of a trained operator")
-        missing = [name for name in POLICY_FILES if not (directory / name).is_file()]
-        if missing:
-            raise VFError(f"{directory} holds no trained operator ({', '.join(missing)} missing; vf-train writes them)")
+        _require_policy_files(directory)
         meta = _read_meta(directory)
         self.task = meta["task"]
         self.meta = meta

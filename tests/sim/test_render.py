@@ -57,13 +57,18 @@ def test_every_scene_has_the_cameras():
     assert tuple(m.camera(i).name for i in range(m.ncam)) == CAMERAS
 
 
+def _task_camera(env, task_camera: str, expected: str):
+    """(the env, its camera's position and axis, the curve's plane normal); the env's camera is the task's."""
+    base = env.unwrapped
+    assert base._camera == task_camera == expected
+    pos, axis = _axis(base.sim.model, base.sim.data, expected)
+    return base, pos, axis, _plane_normal(_curve_points(base.curve))
+
+
 def test_center_reaching_camera_sees_the_arc_nearly_face_on_from_beside_the_arm():
     env = gym.make(REACHING)
-    base = env.unwrapped
-    assert base._camera == CenterReachingTask.camera == "oblique"
+    base, pos, axis, normal = _task_camera(env, CenterReachingTask.camera, "oblique")
     m, d = base.sim.model, base.sim.data
-    pos, axis = _axis(m, d, "oblique")
-    normal = _plane_normal(_curve_points(base.curve))
     assert _angle(axis, normal) == pytest.approx(OBLIQUE_TILT, abs=1.0)
     assert _angle(axis, normal) < 45.0  # nearly face-on (the arc foreshortened by at most cos 45°)
     _, front_axis = _axis(m, d, "front")
@@ -75,11 +80,8 @@ def test_center_reaching_camera_sees_the_arc_nearly_face_on_from_beside_the_arm(
 
 def test_target_following_camera_sees_the_monitor_path_from_the_front():
     env = gym.make(FOLLOWING)
-    base = env.unwrapped
-    assert base._camera == TargetFollowingTask.camera == "face"
-    m, d = base.sim.model, base.sim.data
-    pos, axis = _axis(m, d, "face")
-    assert _angle(axis, _plane_normal(_curve_points(base.curve))) < 2.0
+    base, pos, axis, normal = _task_camera(env, TargetFollowingTask.camera, "face")
+    assert _angle(axis, normal) < 2.0
     assert pos[0] > base.curve.samples[:, 0].max() + 0.3 and axis[0] < -0.99  # in front, facing the robot
     env.close()
 
