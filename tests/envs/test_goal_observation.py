@@ -67,11 +67,13 @@ def test_gymnasium_checker_passes_in_dict_mode(env_id):
 def test_sb3_her_replay_buffer_trains_sac_on_it():
     """A short SAC + HER run: the buffer relabels goals through the env's compute_reward."""
     from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3.common.logger import Logger
 
     env = gym.make(IDS[0], observation="dict", max_episode_steps=50)
     model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
                 replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
                 learning_starts=100, batch_size=64, train_freq=8, gradient_steps=1, seed=0, device="cpu")  # fmt: skip
+    model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's default logger leaves a directory in /tmp
     model.learn(total_timesteps=300)
     buffer = model.replay_buffer
     assert buffer.size() >= 250  # stored transitions (the last, unfinished episode may be left out)
