@@ -3,7 +3,9 @@
 The agent is a simulated person, so it sees the world as one
 (:class:`HumanObserver`): its own hand -- position, velocity and the force
 on it -- without delay (proprioception, touch), and the target or goal and
-the EE as seen, with a visuo-motor delay and noise. It never sees the phase
+the EE as seen, with a visuo-motor delay and noise; in target following,
+also the command it gave last (the efference copy,
+:attr:`HumanObservationConfig.efference_copy`). It never sees the phase
 s. It acts through the env's ``action_mode="hand"``: an intended hand
 displacement, turned into force by the arm impedance.
 
@@ -49,7 +51,7 @@ import sys
 import time
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -101,6 +103,13 @@ def _module_env_id(task: str) -> str:
 #: seen error (target or sub-goal minus EE, delayed), seen target velocity, hand velocity (now),
 #: force on the hand / max_force (now), hand displacement since the seen instant (now - seen).
 OBS_DIM = 15
+#: With ``HumanObservationConfig.efference_copy``: the previous action follows (the hand's own last command).
+EFFERENCE_DIM = 3
+
+
+def obs_dim(config: HumanObservationConfig) -> int:
+    """Length of the policy observation perceived as ``config`` says."""
+    return OBS_DIM + (EFFERENCE_DIM if config.efference_copy else 0)
 
 #: PPO hyper-parameters (stable-baselines3 names), overridable by ``--config FILE`` (JSON).
 PPO_DEFAULTS: dict[str, Any] = {
@@ -186,9 +195,9 @@ def ppo_config(config: Any = None) -> dict[str, Any]:
     return cfg
 
 
-def _check_fields(obj: Any, positive: tuple[str, ...] = ()) -> None:
-    """Every field a finite number >= 0 (those in ``positive`` > 0); a VFError names the first that is not."""
-    for f in fields(obj):
+def _check_fields(obj: Any, positive: tuple[str, ...] = (), skip: tuple[str, ...] = ()) -> None:
+    """Every field but ``skip`` a finite number >= 0 (those in ``positive`` > 0); a VFError names the first that is not."""
+    for f in (f for f in fields(obj) if f.name not in skip):
         (positive_float if f.name in positive else nonnegative_float)(f.name, getattr(obj, f.name))
 
 
@@ -201,14 +210,33 @@ class HumanObservationConfig:
             :mod:`baselines.profiles`).
         position_noise: std of the seen positions [m].
         subgoal_period: center reaching, seconds at each sub-goal (centre, curve).
+        efference_copy: the observation ends with the previous action, the copy of its own motor
+            command that the brain keeps (Wolpert, Ghahramani & Jordan, Science 1995, an internal
+            model for sensorimotor integration): with the force felt, it tells a stiff arm from a compliant one.
     """
 
     delay: float = 0.2
     position_noise: float = 0.0005
     subgoal_period: float = 2.7
+    efference_copy: bool = False
 
     def __post_init__(self) -> None:
-        _check_fields(self, positive=("subgoal_period",))
+        if not isinstance(self.efference_copy, bool):
+            raise VFError(f"efference_copy must be true or false, got {self.efference_copy!r}")
+        _check_fields(self, positive=("subgoal_period",), skip=("efference_copy",))
+
+
+#: The tasks that train perceiving otherwise than :class:`HumanObservationConfig`'s defaults.
+#: Target following sees its last command: on its seeds 0-2 this took the stiff arms' force ratio with GC
+#: from 6.87 to 1.16-1.26 (docs/design.md §5.3). Center reaching keeps the observation its shipped policy has.
+TASK_OBSERVATION: dict[str, HumanObservationConfig] = {
+    "target_following": HumanObservationConfig(efference_copy=True),
+}
+
+
+def default_observation(task: str) -> HumanObservationConfig:
+    """What a task's operator perceives in training when nothing is given (:data:`TASK_OBSERVATION`)."""
+    return TASK_OBSERVATION.get(task, HumanObservationConfig())
 
 
 def observation_for(profile: Any, base: HumanObservationConfig | None = None) -> HumanObservationConfig:
@@ -225,8 +253,9 @@ def observation_for(profile: Any, base: HumanObservationConfig | None = None) ->
 
     if not isinstance(profile, OperatorProfile):
         raise VFError(f"profile must be an OperatorProfile (baselines.profiles), got {type(profile).__name__}")
-    return HumanObservationConfig(delay=float(profile.delay), position_noise=float(profile.perception_noise),
-                                  subgoal_period=float(profile.reach_duration + profile.hold_duration))  # fmt: skip
+    return replace(base or HumanObservationConfig(), delay=float(profile.delay),
+                   position_noise=float(profile.perception_noise),
+                   subgoal_period=float(profile.reach_duration + profile.hold_duration))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -404,9 +433,14 @@ class HumanObserver:
         self._steps = 0
         self.start: np.ndarray | None = None
         self.subgoal: np.ndarray | None = None
+        self._last_action = np.zeros(EFFERENCE_DIM)
+
+    def acted(self, action: np.ndarray) -> None:
+        """Remember the action taken on the last observation (the efference copy of the next one)."""
+        self._last_action = np.clip(np.asarray(action, dtype=np.float64).reshape(EFFERENCE_DIM), -1.0, 1.0)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Policy observation (OBS_DIM,) float32 from one env observation."""
+        """Policy observation (:func:`obs_dim`,) float32 from one env observation."""
         obs = np.asarray(obs, dtype=np.float64)
         x, xd, goal, force = obs[OBS.ee_position], obs[OBS.ee_velocity], obs[OBS.target], obs[OBS.force]
         if self.start is None:
@@ -424,8 +458,10 @@ class HumanObserver:
         target_seen, x_seen = self._seen[k]
         target_velocity = (target_seen - self._seen[j][0]) / span
         self._steps += 1
-        return np.concatenate([target_seen - x_seen, target_velocity, xd, force / self.max_force,
-                               x - x_seen]).astype(np.float32)  # fmt: skip
+        parts = [target_seen - x_seen, target_velocity, xd, force / self.max_force, x - x_seen]
+        if self.config.efference_copy:
+            parts.append(self._last_action)
+        return np.concatenate(parts).astype(np.float32)
 
 
 class HumanTrainingWrapper(gym.Wrapper):
@@ -448,7 +484,7 @@ class HumanTrainingWrapper(gym.Wrapper):
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         self.observer = HumanObserver(task, config, base.agent_dt, base.max_force, seed)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim(config),), dtype=np.float32)
         self.profile: Any = None
         self.jerk_factor = 1.0  # the warm-up's share of the smoothness weight (set_jerk_factor)
         self._intent = np.zeros((4, 3))  # the last four intended hand positions, newest last
@@ -480,6 +516,7 @@ class HumanTrainingWrapper(gym.Wrapper):
 
     def step(self, action):  # noqa: D102
         obs, reward, terminated, truncated, info = self.env.step(action)
+        self.observer.acted(action)
         policy_obs = self.observer(obs)
         self._intent = np.roll(self._intent, -1, axis=0)
         self._intent[-1] = info["hand_intent"]
@@ -612,8 +649,9 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
     """Train a PPO operator; returns the directory holding it (:data:`POLICY_FILES`, loadable by PPOOperator).
 
     Each env of training draws a user per episode (``loop``, :class:`HumanLoop`)
-    and is rewarded with ``costs`` (:class:`MotorCosts`); ``observation`` is
-    what the operator perceives when no user's profile sets it. ``updater``:
+    and is rewarded with ``costs`` (default :func:`default_costs`);
+    ``observation`` is what the operator perceives when no user's profile
+    sets it (default :func:`default_observation`). ``updater``:
     one phase updater, or several (a sequence or "lqt,gn,vm,gc"): env i of
     the ``n_envs`` runs the (i mod k)-th, so that one policy learns to work
     with every fixture it will be compared on; the evaluation env runs the
@@ -639,7 +677,7 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise VFError(f"{name} must be an integer >= 1, got {value!r}")
     cfg = ppo_config(config)
-    observation, costs, loop = observation or HumanObservationConfig(), costs or default_costs(task), loop or HumanLoop()
+    observation, costs, loop = observation or default_observation(task), costs or default_costs(task), loop or HumanLoop()
     n_envs = DEFAULT_ENVS if n_envs is None else int(n_envs)
     if vec_env not in VEC_ENVS:
         raise VFError(f"vec_env must be one of {', '.join(VEC_ENVS)}, got {vec_env!r}")
@@ -695,7 +733,7 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
         },
         "command": command,
         "versions": package_versions(("vf-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")),
-        "policy": {"format": POLICY_FORMAT, "obs_dim": OBS_DIM, "act_dim": 3},
+        "policy": {"format": POLICY_FORMAT, "obs_dim": obs_dim(observation), "act_dim": 3},
     }  # fmt: skip
     with atomic_write(out / "config.json") as fh:
         json.dump(meta, fh, indent=2)
@@ -792,8 +830,6 @@ def _read_meta(directory: Path) -> dict[str, Any]:
     if not isinstance(policy, dict) or policy.get("format") != POLICY_FORMAT:
         raise VFError(f"{where}: policy.format must be {POLICY_FORMAT} (written by this version's vf-train; "
                       f"retrain an older policy), got {policy!r}")
-    if policy.get("obs_dim") != OBS_DIM or policy.get("act_dim") != 3:
-        raise VFError(f"{where}: policy.obs_dim/act_dim must be {OBS_DIM}/3, got {policy!r}")
     task = meta.get("task")
     if not isinstance(task, str) or task not in TASKS:
         raise VFError(f"{where}: task must be a registered task ({', '.join(TASKS)}), got {task!r}")
@@ -817,19 +853,22 @@ def _read_meta(directory: Path) -> dict[str, Any]:
             cls(**section)
         except (TypeError, VFError) as exc:
             raise VFError(f"{where}: {key}: {exc}") from exc
+    dim = obs_dim(HumanObservationConfig(**meta["observation"]))
+    if policy.get("obs_dim") != dim or policy.get("act_dim") != 3:
+        raise VFError(f"{where}: policy.obs_dim/act_dim must be {dim}/3 (its observation section), got {policy!r}")
     return meta
 
 
-def _read_normalization(path: Path) -> tuple[np.ndarray, np.ndarray, float, bool]:
-    """(mean, std, clip, normalised) of the observation statistics in ``normalization.npz``."""
+def _read_normalization(path: Path, dim: int) -> tuple[np.ndarray, np.ndarray, float, bool]:
+    """(mean, std, clip, normalised) of the ``dim`` observation statistics in ``normalization.npz``."""
     try:
         with np.load(path, allow_pickle=False) as data:
             mean, var = np.asarray(data["obs_mean"], dtype=np.float64), np.asarray(data["obs_var"], dtype=np.float64)
             eps, clip, norm = float(data["epsilon"]), float(data["clip_obs"]), bool(data["norm_obs"])
     except (OSError, ValueError, KeyError, EOFError) as exc:  # ValueError: pickled content, a damaged archive
         raise VFError(f"{path}: not a normalization file written by vf-train ({exc})") from exc
-    if mean.shape != (OBS_DIM,) or var.shape != (OBS_DIM,) or not (np.isfinite(mean).all() and np.isfinite(var).all()):
-        raise VFError(f"{path}: obs_mean and obs_var must be finite ({OBS_DIM},) arrays")
+    if mean.shape != (dim,) or var.shape != (dim,) or not (np.isfinite(mean).all() and np.isfinite(var).all()):
+        raise VFError(f"{path}: obs_mean and obs_var must be finite ({dim},) arrays")
     if (var < 0).any() or not (eps > 0 and clip > 0):
         raise VFError(f"{path}: obs_var must be >= 0, epsilon and clip_obs > 0")
     return mean, np.sqrt(var + eps), clip, norm
@@ -840,7 +879,7 @@ def _build_policy(meta: dict[str, Any], weights_path: Path) -> Any:
     import torch
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    observation = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
+    observation = gym.spaces.Box(-np.inf, np.inf, (meta["policy"]["obs_dim"],), dtype=np.float32)
     action = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
     ppo = meta["ppo"]
     use_sde = ppo.get("use_sde", False)
@@ -904,7 +943,8 @@ class PPOOperator:
         self.task = meta["task"]
         self.meta = meta
         self.policy = _build_policy(meta, directory / "policy.pt")
-        self._mean, self._std, self._clip, normalised = _read_normalization(directory / "normalization.npz")
+        self._mean, self._std, self._clip, normalised = _read_normalization(directory / "normalization.npz",
+                                                                            meta["policy"]["obs_dim"])
         if not normalised:
             self._mean, self._std = np.zeros_like(self._mean), np.ones_like(self._std)
         self.profile = profile
@@ -930,6 +970,8 @@ class PPOOperator:
         normed = np.clip((np.array(rows) - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
         actions, _ = self.policy.predict(normed, deterministic=deterministic)
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
+        for observer, action in zip(self._observers, actions):
+            observer.acted(action)
         return (actions[0] if single else actions), state
 
 
@@ -946,8 +988,13 @@ def shipped_policy_dir(task: str) -> Path:
 
 
 # -------------------------------------------------------------------- CLI
-#: The objects of a ``--config`` file besides the PPO options, and the dataclass each fills.
-_CONFIG_SECTIONS = {"observation": HumanObservationConfig, "costs": MotorCosts, "human_loop": HumanLoop}
+#: The objects of a ``--config`` file besides the PPO options: the dataclass each fills, and the task's
+#: defaults that its fields override.
+_CONFIG_SECTIONS = {
+    "observation": (HumanObservationConfig, default_observation),
+    "costs": (MotorCosts, default_costs),
+    "human_loop": (HumanLoop, lambda task: HumanLoop()),
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -969,7 +1016,8 @@ def main(argv: list[str] | None = None) -> int:
                    "fastest here, BENCHMARKS.md); subproc: one process per env")  # fmt: skip
     p.add_argument("--config", type=Path, default=None,
                    help="JSON file: PPO_DEFAULTS keys, and the objects observation (HumanObservationConfig), costs "
-                   "(MotorCosts, the reward's weights) and human_loop (HumanLoop, the users drawn per episode)")  # fmt: skip
+                   "(MotorCosts, the reward's weights) and human_loop (HumanLoop, the users drawn per episode); an "
+                   "object's fields override the task's defaults (TASK_OBSERVATION, TASK_COSTS)")  # fmt: skip
     p.add_argument("--ship", action="store_true", help="copy the result into baselines/policies/<task>/")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
@@ -1003,13 +1051,13 @@ def main(argv: list[str] | None = None) -> int:
                 raise VFError(f"--config: not JSON ({exc})") from exc
             if not isinstance(config, dict):
                 raise VFError("--config must hold a JSON object")
-            for key, cls in _CONFIG_SECTIONS.items():
+            for key, (cls, task_default) in _CONFIG_SECTIONS.items():
                 if key in config:
                     options = config.pop(key)
                     if not isinstance(options, dict):
                         raise VFError(f"--config: {key} must be an object of {cls.__name__} fields, got {options!r}")
-                    try:
-                        sections[key] = cls(**options)
+                    try:  # the task's own defaults stay where the file says nothing
+                        sections[key] = replace(task_default(args.task), **options)
                     except TypeError as exc:
                         raise VFError(f"--config: {key}: {exc}") from exc
             ppo_config(config)  # checked before anything is built

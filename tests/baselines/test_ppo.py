@@ -20,6 +20,7 @@ from baselines.ppo import (  # noqa: E402
     HumanObservationConfig,
     HumanObserver,
     PPOOperator,
+    default_observation,
     observation_for,
     shipped_policy_dir,
     train,
@@ -65,16 +66,19 @@ def test_save_then_load_gives_identical_deterministic_actions(tiny_run):
         direct, _ = model.predict(normed, deterministic=True)
         assert np.array_equal(act_a, act_b)
         assert np.allclose(act_a, np.clip(direct[0], -1, 1), atol=1e-6)
+        observer.acted(act_a)  # the efference copy of the next observation (target following)
         obs, *_ = env.step(act_a)
 
 
 def test_a_loaded_operator_perceives_as_the_user_it_is_given(tiny_run):
     from baselines.profiles import OperatorProfile
 
-    _, out = tiny_run
+    task, out = tiny_run
     profile = OperatorProfile.novice().non_dominant()
     op = PPOOperator(out, profile=profile)
-    assert op._observation == observation_for(profile)
+    trained = HumanObservationConfig(**op.meta["observation"])
+    assert trained == default_observation(task) and trained.efference_copy == (task == "target_following")
+    assert op._observation == observation_for(profile, trained)  # the user's delay and noise, the policy's inputs
     assert op._observation.delay == profile.delay
     assert op._observation.subgoal_period == pytest.approx(profile.reach_duration + profile.hold_duration)
     default = PPOOperator(out)
