@@ -227,8 +227,9 @@ class HumanObservationConfig:
 
 
 #: The tasks that train perceiving otherwise than :class:`HumanObservationConfig`'s defaults.
-#: Target following sees its last command: on its seeds 0-2 this took the stiff arms' force ratio with GC
-#: from 6.87 to 1.16-1.26 (docs/design.md §5.3). Center reaching keeps the observation its shipped policy has.
+#: Target following sees its last command: the learned / scripted force ratio of arms >= 400 N/m with GC
+#: went from 7.84 to 1.16-1.26 on seeds 0-2 (two trainings; docs/design.md §5.3). Center reaching keeps the
+#: observation its shipped policy has.
 TASK_OBSERVATION: dict[str, HumanObservationConfig] = {
     "target_following": HumanObservationConfig(efference_copy=True),
 }
@@ -854,7 +855,8 @@ def _read_meta(directory: Path) -> dict[str, Any]:
         except (TypeError, VFError) as exc:
             raise VFError(f"{where}: {key}: {exc}") from exc
     dim = obs_dim(HumanObservationConfig(**meta["observation"]))
-    if policy.get("obs_dim") != dim or policy.get("act_dim") != 3:
+    sizes = (policy.get("obs_dim"), policy.get("act_dim"))
+    if sizes != (dim, 3) or not all(type(n) is int for n in sizes):  # 18.0 is not a size
         raise VFError(f"{where}: policy.obs_dim/act_dim must be {dim}/3 (its observation section), got {policy!r}")
     return meta
 
@@ -892,7 +894,8 @@ def _build_policy(meta: dict[str, Any], weights_path: Path) -> Any:
         policy.load_state_dict(state, strict=True)
     except Exception as exc:  # noqa: BLE001 - a file from outside: whatever torch refuses (UnpicklingError, ...)
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise VFError(f"{weights_path}: not the weights of a {ppo['net_arch']} policy written by vf-train ({first})") from exc
+        raise VFError(f"{weights_path}: not the weights of a {meta['policy']['obs_dim']}-input {ppo['net_arch']} "
+                      f"policy written by vf-train ({first})") from exc
     policy.set_training_mode(False)
     return policy
 

@@ -144,6 +144,19 @@ def test_a_policy_whose_size_disagrees_with_its_observation_section_is_refused(t
     (directory / "config.json").write_text(json.dumps(meta))
     with pytest.raises(VFError, match="obs_dim"):
         PPOOperator(directory)
+    meta["observation"]["efference_copy"] = True
+    meta["policy"]["obs_dim"] = 18.0  # equal to 18, but not a size
+    (directory / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(VFError, match="obs_dim"):
+        PPOOperator(directory)
+
+
+def test_weights_of_another_input_size_are_refused_naming_the_size(tmp_path):
+    """15-input weights under a configuration that says 18 inputs: a VFError that says how many were expected."""
+    directory = _padded_policy(tmp_path)
+    shutil.copy(shipped_policy_dir(CR) / "policy.pt", directory / "policy.pt")
+    with pytest.raises(VFError, match="18-input"):
+        PPOOperator(directory)
 
 
 def test_a_config_file_overrides_only_the_fields_it_names(tmp_path, monkeypatch):

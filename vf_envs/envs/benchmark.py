@@ -16,25 +16,29 @@ __all__ = ["physics_tick_cost", "raw_real_time_factor", "real_time_factor"]
 
 
 def real_time_factor(env: VirtualFixtureEnv, steps: int, seed: int = 0, operator: Any = None) -> float:
-    """Simulated seconds per wall second over ``steps`` agent steps.
+    """Simulated seconds per wall second over ``steps`` agent steps of ``env`` (or of a wrapper of one).
 
     The action is a slow, smooth push (so every part of the loop is busy),
     or ``operator.predict(obs)`` (an SB3-style operator, outside the timing);
-    the episode is reset when it ends. Time in ``reset`` is not counted.
+    the episode is reset when it ends (and the operator told so,
+    ``episode_start``). Time in ``reset`` is not counted.
     """
     obs, _ = env.reset(seed=seed)
-    elapsed, simulated = 0.0, 0.0
+    agent_dt = env.unwrapped.agent_dt  # the env itself, or wrapped (a TimeLimit ends its episodes)
+    elapsed, simulated, start = 0.0, 0.0, True
     for k in range(steps):
         if operator is None:
             a = 0.5 * np.array([np.sin(0.05 * k), np.cos(0.03 * k), 0.3 * np.sin(0.02 * k)])
         else:
-            a = operator.predict(obs)[0]
+            a = operator.predict(obs, episode_start=np.array([start]))[0]
+            start = False
         t0 = time.perf_counter()
         obs, _, terminated, truncated, _ = env.step(a)
         elapsed += time.perf_counter() - t0
-        simulated += env.agent_dt
+        simulated += agent_dt
         if terminated or truncated:
             obs, _ = env.reset()
+            start = True
     return simulated / elapsed
 
 
