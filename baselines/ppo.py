@@ -846,15 +846,16 @@ def _read_meta(directory: Path) -> dict[str, Any]:
         v = meta.get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
             raise VFError(f"{where}: {key} must be a positive number, got {v!r}")
+    built = {}
     for key, cls in (("observation", HumanObservationConfig), ("costs", MotorCosts), ("human_loop", HumanLoop)):
         section = meta.get(key)
         if not isinstance(section, dict):
             raise VFError(f"{where}: {key} must be an object of {cls.__name__} fields, got {section!r}")
         try:
-            cls(**section)
+            built[key] = cls(**section)
         except (TypeError, VFError) as exc:
             raise VFError(f"{where}: {key}: {exc}") from exc
-    dim = obs_dim(HumanObservationConfig(**meta["observation"]))
+    dim = obs_dim(built["observation"])
     sizes = (policy.get("obs_dim"), policy.get("act_dim"))
     if sizes != (dim, 3) or not all(type(n) is int for n in sizes):  # 18.0 is not a size
         raise VFError(f"{where}: policy.obs_dim/act_dim must be {dim}/3 (its observation section), got {policy!r}")

@@ -79,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policy: the evaluation runs {', '.join(tasks)}, not {', '.join(unknown)}")
     per_seed: dict[int, list[dict]] = {}
     sweep_rows: dict[int, list[dict]] = {}
+    evaluated: dict[str, dict] = {}  # {task: {"directory", "digest"}} of the policies the sweeps ran
     for seed in args.seeds:
         out = args.out / f"seed_{seed}"
         report_args = ["--operator", "both", "--protocol", args.protocol, "--seed", str(seed), "--out", str(out),
@@ -91,7 +92,13 @@ def main(argv: list[str] | None = None) -> int:
         if status != 0:
             print(f"eval_operators: vf-report {' '.join(report_args)} failed (status {status})", file=sys.stderr)
             return status
-        per_seed[seed] = json.loads((out / "summary.json").read_text()).get("calibration", [])
+        summary = json.loads((out / "summary.json").read_text())
+        per_seed[seed] = summary.get("calibration", [])
+        for task, used in summary.get("policies", {}).items():
+            if evaluated.setdefault(task, used) != used:  # a policy changed between two seeds' sweeps
+                print(f"eval_operators: the {task} policy changed during the evaluation (digest "
+                      f"{evaluated[task]['digest'][:12]}, then {used['digest'][:12]}); run it again", file=sys.stderr)
+                return 1
         with open(out / "results.csv", newline="", encoding="utf-8") as fh:  # this sweep's rows only
             sweep_rows[seed] = [r for r in csv.DictReader(fh) if make_task(r["task"]).moving_target]
     print(f"\nLearned / scripted, protocol {args.protocol}, seeds {','.join(map(str, args.seeds))}:")
@@ -125,9 +132,6 @@ def main(argv: list[str] | None = None) -> int:
                              f"({e['runs']} runs)" for e in by_stiffness if e["fixture"] is fixture)  # fmt: skip
             if line:
                 print(f"  {'with a fixture' if fixture else 'GC (none)':15s} {line}")
-    evaluated = {task: {"directory": str(Path(policies[task]).resolve()) if task in policies else "shipped",
-                        "digest": policy_digest(policies.get(task) or shipped_policy_dir(task))}
-                 for task in tasks}  # fmt: skip
     result = {"protocol": args.protocol, "seeds": args.seeds, "policies": evaluated,
               "targets": [t.__dict__ for t in CALIBRATION_TARGETS], "force_by_stiffness": by_stiffness,
               "force_ratios": pairs,
@@ -138,7 +142,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {args.out / 'calibration.json'}")
     if args.record:
         for task in tasks:
-            path = (Path(policies[task]) if task in policies else shipped_policy_dir(task)) / "config.json"
+            directory = Path(policies[task]) if task in policies else shipped_policy_dir(task)
+            if policy_digest(directory) != evaluated[task]["digest"]:
+                print(f"eval_operators: {directory} changed after it was evaluated; its calibration is not recorded",
+                      file=sys.stderr)  # fmt: skip
+                return 1
+            path = directory / "config.json"
             meta = json.loads(path.read_text())
             meta["calibration"] = {**{k: result[k] for k in ("protocol", "seeds", "command")},
                                    "policy_digest": evaluated[task]["digest"],

@@ -105,8 +105,9 @@ def ratios_with_stiffness(rows: list[dict[str, Any]], seed: int, statistic: str 
 
     ``rows``: one sweep's rows (``results.csv`` or the runner's dicts), the users from
     ``sample_population(seed, n_users)``. Returns ``{"seed", "user", "hand", "updater", "stiffness", "ratio"}``
-    per pair of runs (pairs without a positive, finite value on both sides are left out). The learned users'
-    force grows with the stiffness of the arm, which they do not perceive (docs/design.md §5.3).
+    per pair of runs (pairs without a positive, finite value on both sides are left out). A policy that cannot
+    tell a stiff arm from a compliant one pushes harder on the stiff one; this is how that was measured
+    (docs/design.md §5.3).
     """
     from baselines.profiles import sample_population
 

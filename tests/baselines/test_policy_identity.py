@@ -167,3 +167,20 @@ def test_eval_operators_records_the_calibration_in_the_policy_it_evaluated(tmp_p
     # One user, four updaters: three runs with a fixture and one without, each paired with its scripted run.
     assert sorted(p["updater"] for p in result["force_ratios"]) == ["gc", "gn", "lqt", "vm"]
     assert sum(b["runs"] for b in result["force_by_stiffness"]) == 4 and "by the user's arm stiffness" in proc.stdout
+
+
+def test_eval_operators_does_not_record_into_a_policy_changed_after_its_evaluation(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("eval_operators", ROOT / "scripts" / "eval_operators.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    mine = _copy(tmp_path)
+    before = (mine / "config.json").read_bytes()
+    monkeypatch.setattr(script, "policy_digest", lambda directory: "0" * 64)  # what a re-trained policy would give
+    status = script.main(["--tasks", TF, "--users", "1", "--duration", "0.4", "--workers", "1", "--policy",
+                          f"{TF}={mine}", "--record", "--out", str(tmp_path / "eval"), "--no-progress"])  # fmt: skip
+    assert status == 1 and "changed after it was evaluated" in capsys.readouterr().err
+    assert (mine / "config.json").read_bytes() == before
+    # The sweep's own digest, not a new hash, is what calibration.json names.
+    assert json.loads((tmp_path / "eval" / "calibration.json").read_text())["policies"][TF]["digest"] == policy_digest(mine)
