@@ -1,19 +1,24 @@
-"""A watchdog that kills a process's descendants when the process dies (Linux), for helpers it does not own.
+"""A watchdog that kills a process's descendants when the process dies (Linux): no orphans after a ``kill -9``.
 
-The sweep's own workers exit with their parent by the kernel's parent-death
-signal (:func:`baselines._common.die_with_parent`). A local Ray instance
-starts processes we do not control: after a ``kill -9`` of the driver its
-raylet and workers exit at once, but its node agents report the raylet's
-death to the (dead) GCS with a 60 s timeout before they exit. This watchdog,
-started beside such an instance, records the driver's descendants every
-``PERIOD`` seconds and, once the driver is gone, SIGKILLs those still alive
-(matched by PID and start time, so that a reused PID is never hit).
+The sweep's workers and the trainer's subprocess envs arm the kernel's
+parent-death signal (:func:`baselines._common.die_with_parent`), but only once
+their start-up has imported the package: a spawned worker whose parent was
+killed during its imports (seconds on a loaded machine) ran on until they
+ended. A
+local Ray instance starts processes we do not control: after a ``kill -9`` of
+the driver its raylet and workers exit at once, but its node agents report
+the raylet's death to the (dead) GCS with a 60 s timeout before they exit.
+This watchdog, started before such helpers (:func:`guarding`), records the
+driver's descendants every ``PERIOD`` seconds and, once the driver is gone,
+SIGKILLs those still alive (matched by PID and start time, so that a reused
+PID is never hit), whatever they were doing.
 
     python -m baselines._reaper <driver pid>
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -75,6 +80,18 @@ def start() -> subprocess.Popen | None:
         return None
     return subprocess.Popen([sys.executable, "-m", "baselines._reaper", str(os.getpid())],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+
+
+@contextlib.contextmanager
+def guarding(active: bool = True):
+    """Within the block, the descendants this process starts die with it (:func:`start`; nothing if not ``active``)."""
+    reaper = start() if active else None
+    try:
+        yield
+    finally:
+        if reaper is not None:
+            reaper.terminate()
+            reaper.wait()
 
 
 if __name__ == "__main__":

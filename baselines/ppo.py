@@ -59,6 +59,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from baselines import _reaper
 from baselines._common import (
     OneLineParser,
     cli_logging,
@@ -693,53 +694,56 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
                               str(out / "monitor" / str(i)), costs=costs, loop=loop) for i in range(n_envs)]  # fmt: skip
     venv_cls = SubprocVecEnv if (vec_env == "subproc" and n_envs > 1) else DummyVecEnv
     kwargs = {"start_method": "spawn"} if venv_cls is SubprocVecEnv else {}
-    venv = VecNormalize(venv_cls(factories, **kwargs), norm_obs=True, norm_reward=True, gamma=cfg["gamma"])
-    eval_env = VecNormalize(DummyVecEnv([_env_factory(task, updaters[0], seed + 999_999, observation, None, None,
-                                                      costs=costs, loop=loop)]),
-                            training=False, norm_reward=False)  # fmt: skip
-    ppo_kwargs = {k: cfg[k] for k in ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda",
-                                      "clip_range", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
-                                      "sde_sample_freq")}  # fmt: skip
-    model = PPO("MlpPolicy", venv, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu",
-                policy_kwargs={"net_arch": list(cfg["net_arch"]), "log_std_init": cfg["log_std_init"]},
-                **ppo_kwargs)  # fmt: skip
-    eval_cb = EvalCallback(eval_env, n_eval_episodes=cfg["eval_episodes"], eval_freq=max(cfg["eval_freq"] // n_envs, 1),
-                           log_path=str(out / "eval"), best_model_save_path=str(out / "eval"), deterministic=True)  # fmt: skip
-    ckpt_cb = CheckpointCallback(save_freq=max(100_000 // n_envs, 1), save_path=str(out / "checkpoints"),
-                                 save_vecnormalize=True)  # fmt: skip
-    timing_cb, times = _timing_callbacks(model)
-    start = time.perf_counter()
-    callbacks = [timing_cb, _warmup_callback(costs, int(timesteps), eval_env), eval_cb, ckpt_cb]
-    model.learn(total_timesteps=int(timesteps), callback=callbacks, progress_bar=progress_bar)
-    wall = time.perf_counter() - start
-    with atomic_write(out / "model.zip", "wb") as fh:  # stable-baselines3's format, for resuming training
-        model.save(fh)
-    _save_policy(out, model, venv)
-    base = eval_env.venv.envs[0].unwrapped
-    steps = int(model.num_timesteps)
-    env_s = max(times["rollout_s"] - times["forward_s"], 1e-9)  # rollouts: env steps (and evaluations), forwards
-    meta = {
-        "task": task, "updater": ",".join(updaters), "timesteps": int(timesteps), "seed": seed, "n_envs": n_envs,
-        "vec_env": venv_cls.__name__, "env_updaters": [updaters[i % len(updaters)] for i in range(n_envs)],
-        "ppo": cfg, "observation": asdict(observation), "costs": asdict(costs),
-        "human_loop": asdict(loop), "agent_dt": base.agent_dt, "max_force": base.max_force,
-        "wall_s": round(wall, 1), "env_steps_per_s": round(steps / wall, 1), "num_timesteps": steps,
-        "timing": {
-            "rollout_s": round(times["rollout_s"], 3), "policy_forward_s": round(times["forward_s"], 3),
-            "update_s": round(times["update_s"], 3),
-            "rollout_env_steps_per_s": round(steps / env_s, 1),
-            "policy_forward_steps_per_s": round(steps / max(times["forward_s"], 1e-9), 1),
-            "update_steps_per_s": round(steps / max(times["update_s"], 1e-9), 1),
-            "note": "rollout_s includes the EvalCallback's episodes; env steps are summed over the envs",
-        },
-        "command": command,
-        "versions": package_versions(("vf-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")),
-        "policy": {"format": POLICY_FORMAT, "obs_dim": obs_dim(observation), "act_dim": 3},
-    }  # fmt: skip
-    with atomic_write(out / "config.json") as fh:
-        json.dump(meta, fh, indent=2)
-    venv.close()
-    eval_env.close()
+    # A subprocess env whose trainer dies before the env armed its parent-death signal dies too (baselines._reaper).
+    with _reaper.guarding(venv_cls is SubprocVecEnv):
+        venv = VecNormalize(venv_cls(factories, **kwargs), norm_obs=True, norm_reward=True, gamma=cfg["gamma"])
+        eval_env = VecNormalize(DummyVecEnv([_env_factory(task, updaters[0], seed + 999_999, observation, None, None,
+                                                          costs=costs, loop=loop)]),
+                                training=False, norm_reward=False)  # fmt: skip
+        ppo_kwargs = {k: cfg[k] for k in ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda",
+                                          "clip_range", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
+                                          "sde_sample_freq")}  # fmt: skip
+        model = PPO("MlpPolicy", venv, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu",
+                    policy_kwargs={"net_arch": list(cfg["net_arch"]), "log_std_init": cfg["log_std_init"]},
+                    **ppo_kwargs)  # fmt: skip
+        eval_cb = EvalCallback(eval_env, n_eval_episodes=cfg["eval_episodes"],
+                               eval_freq=max(cfg["eval_freq"] // n_envs, 1), log_path=str(out / "eval"),
+                               best_model_save_path=str(out / "eval"), deterministic=True)  # fmt: skip
+        ckpt_cb = CheckpointCallback(save_freq=max(100_000 // n_envs, 1), save_path=str(out / "checkpoints"),
+                                     save_vecnormalize=True)  # fmt: skip
+        timing_cb, times = _timing_callbacks(model)
+        start = time.perf_counter()
+        callbacks = [timing_cb, _warmup_callback(costs, int(timesteps), eval_env), eval_cb, ckpt_cb]
+        model.learn(total_timesteps=int(timesteps), callback=callbacks, progress_bar=progress_bar)
+        wall = time.perf_counter() - start
+        with atomic_write(out / "model.zip", "wb") as fh:  # stable-baselines3's format, for resuming training
+            model.save(fh)
+        _save_policy(out, model, venv)
+        base = eval_env.venv.envs[0].unwrapped
+        steps = int(model.num_timesteps)
+        env_s = max(times["rollout_s"] - times["forward_s"], 1e-9)  # rollouts: env steps (and evaluations), forwards
+        meta = {
+            "task": task, "updater": ",".join(updaters), "timesteps": int(timesteps), "seed": seed, "n_envs": n_envs,
+            "vec_env": venv_cls.__name__, "env_updaters": [updaters[i % len(updaters)] for i in range(n_envs)],
+            "ppo": cfg, "observation": asdict(observation), "costs": asdict(costs),
+            "human_loop": asdict(loop), "agent_dt": base.agent_dt, "max_force": base.max_force,
+            "wall_s": round(wall, 1), "env_steps_per_s": round(steps / wall, 1), "num_timesteps": steps,
+            "timing": {
+                "rollout_s": round(times["rollout_s"], 3), "policy_forward_s": round(times["forward_s"], 3),
+                "update_s": round(times["update_s"], 3),
+                "rollout_env_steps_per_s": round(steps / env_s, 1),
+                "policy_forward_steps_per_s": round(steps / max(times["forward_s"], 1e-9), 1),
+                "update_steps_per_s": round(steps / max(times["update_s"], 1e-9), 1),
+                "note": "rollout_s includes the EvalCallback's episodes; env steps are summed over the envs",
+            },
+            "command": command,
+            "versions": package_versions(("vf-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")),
+            "policy": {"format": POLICY_FORMAT, "obs_dim": obs_dim(observation), "act_dim": 3},
+        }  # fmt: skip
+        with atomic_write(out / "config.json") as fh:
+            json.dump(meta, fh, indent=2)
+        venv.close()
+        eval_env.close()
     _learning_curve(out)
     return out
 

@@ -35,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 import vf_envs  # noqa: F401  (registers the env ids)
+from baselines import _reaper
 from baselines._common import deliver_ctrl_c_from_callbacks, die_with_parent
 from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, SETTINGS, RunSpec
 from baselines.profiles import sample_population
@@ -350,32 +351,26 @@ def _run_ray(pending: Sequence[RunSpec], population_seed: int | None, n_users: i
     except ImportError as exc:
         raise VFError("backend 'ray' needs Ray: pip install 'vf_envs[cluster]'") from exc
     started = not ray.is_initialized()
-    reaper = None
-    if started:
-        options = {"address": address} if address else {"num_cpus": workers or os.cpu_count() or 1}
-        if not address:  # a local instance: its helpers must not outlive a killed driver (baselines._reaper)
-            from baselines import _reaper
-
-            reaper = _reaper.start()
-        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
-    try:
-        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-        modules = _extension_modules(pending)
-        refs = {remote.remote(spec, _population_seed(spec, population_seed), n_users, modules): spec for spec in pending}
-        while refs:
-            done, _ = ray.wait(list(refs), num_returns=1)
-            for ref in done:
-                spec = refs.pop(ref)
-                try:
-                    yield spec, ray.get(ref)
-                except ray.exceptions.RayTaskError as exc:
-                    yield spec, exc.as_instanceof_cause()
-    finally:
+    # A local instance: its helpers must not outlive a killed driver (baselines._reaper).
+    with _reaper.guarding(started and not address):
         if started:
-            ray.shutdown()
-        if reaper is not None:
-            reaper.terminate()
-            reaper.wait()
+            options = {"address": address} if address else {"num_cpus": workers or os.cpu_count() or 1}
+            ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
+        try:
+            remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+            modules = _extension_modules(pending)
+            refs = {remote.remote(spec, _population_seed(spec, population_seed), n_users, modules): spec for spec in pending}
+            while refs:
+                done, _ = ray.wait(list(refs), num_returns=1)
+                for ref in done:
+                    spec = refs.pop(ref)
+                    try:
+                        yield spec, ray.get(ref)
+                    except ray.exceptions.RayTaskError as exc:
+                        yield spec, exc.as_instanceof_cause()
+        finally:
+            if started:
+                ray.shutdown()
 
 
 def _ray_task(spec: RunSpec, population_seed: int, n_users: int, modules: Sequence[str]):
@@ -519,8 +514,9 @@ def run_sweep(
         else:
             ctx = multiprocessing.get_context("spawn")
             modules = _extension_modules(pending)
-            with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx, initializer=_import_all,
-                                     initargs=(modules,)) as pool:  # fmt: skip
+            # The reaper covers a worker whose parent dies before its initializer armed the parent-death signal.
+            with _reaper.guarding(), ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx,
+                                                         initializer=_import_all, initargs=(modules,)) as pool:  # fmt: skip
                 futures = {pool.submit(_work, s, population_seed, n_users, str(runs_dir)): s for s in pending}
                 try:
                     while futures:

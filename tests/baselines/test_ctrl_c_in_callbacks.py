@@ -14,6 +14,8 @@ import textwrap
 
 import pytest
 
+from tests.processes import as_from_a_terminal
+
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="calls libc's qsort through ctypes")
 
 #: qsort with a Python comparator that receives a SIGINT on its first call, then 1 s of ordinary Python.
@@ -41,7 +43,7 @@ _PROGRAM = textwrap.dedent(
 
 def _run(setup):
     return subprocess.run([sys.executable, "-c", _PROGRAM.format(setup=setup)], capture_output=True, text=True,
-                          timeout=60)  # fmt: skip
+                          timeout=60, preexec_fn=as_from_a_terminal)  # fmt: skip
 
 
 def test_without_the_hook_cpython_drops_the_ctrl_c():

@@ -10,6 +10,7 @@ import time
 import pytest
 
 from baselines.experiments.runner import check_run
+from tests.processes import as_from_a_terminal
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(os.name != "posix", reason="sends SIGINT to a process group")]
 
@@ -22,7 +23,8 @@ def test_ctrl_c_stops_within_seconds_and_the_rerun_keeps_the_finished_runs(tmp_p
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "baselines.experiments.cli", "--workers", "2", "--users", "2", "--duration", "20",
            "--updaters", "gn,lqt,vm,gc", "--out", str(out), "--no-progress", "--no-figures"]  # fmt: skip
-    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=as_from_a_terminal)  # fmt: skip
     try:
         deadline = time.time() + 180
         while not list((out / "runs").glob("*.json")) and time.time() < deadline:

@@ -5,43 +5,37 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
+
+from baselines import _reaper
+from tests.processes import command_line, live_group, spawned_workers
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 
 
-def _group(pgid):
-    """PIDs of the live (not zombie) processes of process group ``pgid``."""
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            out.append(int(stat.parent.name))
-    return out
+def _kill_9_leaves_no_worker(cmd, workers=2, helpers=0):
+    """Start ``cmd`` in its own session; once its ``workers`` spawned workers run, kill -9 it: the group is empty in 5 s.
 
-
-def _kill_9_leaves_no_worker(cmd, processes=3):
-    """Start ``cmd`` in its own session, wait for ``processes`` in its group, kill -9 it: the group is empty in 5 s."""
+    The kill comes as soon as the workers exist (``tests.processes.spawned_workers``), whatever they are doing
+    then -- importing, compiling, simulating -- plus two scans of the watchdog (``baselines._reaper.PERIOD``);
+    ``helpers``: other processes to wait for first (a local Ray instance's).
+    """
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.time() + 120
-        while len(_group(proc.pid)) < processes and time.time() < deadline:  # e.g. the parent and two workers
-            time.sleep(0.2)
-        assert len(_group(proc.pid)) >= processes, "the workers never started"
-        time.sleep(1.0)
+        while (len(spawned_workers(proc.pid)) < workers or len(live_group(proc.pid)) < helpers) and time.time() < deadline:
+            time.sleep(0.05)
+        assert len(spawned_workers(proc.pid)) >= workers, f"the workers never started: {live_group(proc.pid)}"
+        time.sleep(2 * _reaper.PERIOD)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
         deadline = time.time() + 5.0
-        while _group(proc.pid) and time.time() < deadline:
+        while live_group(proc.pid) and time.time() < deadline:
             time.sleep(0.1)
-        assert _group(proc.pid) == []
+        assert live_group(proc.pid) == [], [command_line(pid)[:4] for pid in live_group(proc.pid)]
     finally:
-        for pid in _group(proc.pid):
+        for pid in live_group(proc.pid):
             os.kill(pid, signal.SIGKILL)
 
 
@@ -64,4 +58,4 @@ def test_kill_9_of_vf_atlas_on_a_local_ray_instance_leaves_nothing_alive_after_5
     _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.experiments.atlas", "--axis", "reference=relative,static",
                               "--seeds", "0", "--users", "2", "--duration", "20", "--backend", "ray", "--workers", "2",
                               "--out", str(tmp_path / "out"), "--no-progress", "--no-figures"],
-                             processes=8)  # the driver, Ray's GCS, raylet, agents and two workers (and the watchdog)  # fmt: skip
+                             workers=0, helpers=8)  # the driver, GCS, raylet, agents, two workers, the watchdog  # fmt: skip
