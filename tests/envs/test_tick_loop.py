@@ -2,11 +2,12 @@
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import vf_envs  # noqa: F401
 from vf_envs.envs import _ticks
 from vf_envs.envs.vf_env import _loop_modes
-from vf_envs.phase import GaussNewtonUpdater, PhaseState, make_updater, register_updater
+from vf_envs.phase import GaussNewtonUpdater, PhaseState, builtin_updaters, make_updater, register_updater
 
 
 @register_updater("test_gn_holding")
@@ -50,7 +51,8 @@ def _object_path_step(env, action):
     """One agent step written with the object API (PandaSim, JointEncoders, FixtureController, HumanHand)."""
     u = env.unwrapped
     sim, hand, fixture, enc, updater = u.sim, u._hand, u.fixture, u._encoders, u.updater
-    command = u._x_last + np.clip(action, -1, 1) * u.hand_reach
+    a = np.clip(action, -1, 1)
+    command = u._x_last + a * u.hand_reach if u.action_mode == "hand" else a * u.max_force
     noise = u._hand_noise(u._n_agent)
     support = -u.arm.mass * sim.model.opt.gravity
     stats, phase, since, rows = np.zeros(2), u._phase, u._since_update, []
@@ -58,35 +60,52 @@ def _object_path_step(env, action):
         sim.step1()
         jac, jminv = sim.jacobians()
         x_true, xd_true = sim.ee_position(), jac[:3] @ sim.data.qvel
-        x, xd = np.empty(3), np.empty(3)
-        enc.measure(sim.data.qpos[:7], jac[:3, :7], x_true, x, xd)
-        force = sim.ft_force() + u.np_random.normal(0.0, u.sensor_noise.force, 3)
-        phase = updater.update(x, xd) if since == 0 else updater.propagate(since * u.control_dt)
-        since = (since + 1) % u._n_updater
+        if enc.active:
+            x, xd = np.empty(3), np.empty(3)
+            enc.measure(sim.data.qpos[:7], jac[:3, :7], x_true, x, xd)
+            q, qd = enc.q, enc.qdot
+        else:
+            x, xd, q, qd = x_true.copy(), xd_true.copy(), sim.data.qpos[:7], sim.data.qvel[:7]
+        force = sim.ft_force()
+        if u.sensor_noise.force > 0:
+            force = force + u.np_random.normal(0.0, u.sensor_noise.force, 3)
+        if updater.guides:
+            phase = updater.update(x, xd) if since == 0 else updater.propagate(since * u.control_dt)
+            since = (since + 1) % u._n_updater
         jac_com, weight = sim.weight_correction()
-        tau = fixture.tick(phase, force, x, jac, jminv, sim.data.qfrc_bias, jac_com, weight, enc.q, enc.qdot,
-                           sim.ee_rotation())  # fmt: skip
+        tau = fixture.tick(phase, force, x, jac, jminv, sim.data.qfrc_bias, jac_com, weight, q, qd, sim.ee_rotation())
         d = sim.data
         hand.step_applied(command, x_true, xd_true, noise[k], support, x_true - d.xipos[sim.handle_id],
                           d.xfrc_applied[sim.handle_id], stats)  # fmt: skip
         sim.set_torque(tau)
         sim.step2()
-        rows.append(np.r_[x_true, x, force, hand.force, phase.s, fixture.mu_hat])
+        s = phase.s if updater.guides else np.nan
+        mu_hat = fixture.mu_hat if updater.guides else np.full(3, np.nan)
+        rows.append(np.r_[x_true, x, force, hand.force, s, mu_hat])
     u._x_last, u._phase, u._since_update = x_true, phase, since
     return np.array(rows)
 
 
-def test_the_compiled_loop_is_the_object_path():
-    """GN (compiled kernel) and the LQT (handed to Python): the env's step equals the object API, bit for bit."""
-    for updater in ("gn", "lqt"):
-        compiled = gym.make("vf_envs/CenterReaching-v0", updater=updater, record=True)
-        objects = gym.make("vf_envs/CenterReaching-v0", updater=updater)
-        compiled.reset(seed=3)
-        objects.reset(seed=3)
-        action = np.array([0.4, -0.2, 0.1])
-        expected = np.vstack([_object_path_step(objects, action) for _ in range(3)])
-        for _ in range(3):
-            compiled.step(action)
-        rec = compiled.unwrapped.recording()
-        got = np.c_[rec["x_true"], rec["x"], rec["force"], rec["hand_force"], rec["s"], rec["mu_hat"]]
-        np.testing.assert_array_equal(got, expected, err_msg=updater)
+@pytest.mark.parametrize("noise", [True, False], ids=["noise", "exact"])
+@pytest.mark.parametrize("action_mode", ["hand", "force"])
+@pytest.mark.parametrize("form", ["relative", "static"])
+@pytest.mark.parametrize("updater", builtin_updaters())
+def test_the_compiled_loop_is_the_object_path(updater, form, action_mode, noise):
+    """The env's step equals the same step written with the object API, bit for bit (one machine, one build).
+
+    Every updater (compiled kernel, handed to Python, or no phase) in both admittance forms, both action modes,
+    with the measurement model and without; three agent steps (60 physics ticks, three LQT solves at 10 ms).
+    """
+    kwargs = {"updater": updater, "reference": form, "action_mode": action_mode, "sensor_noise": noise}
+    compiled = gym.make("vf_envs/CenterReaching-v0", record=True, **kwargs)
+    objects = gym.make("vf_envs/CenterReaching-v0", **kwargs)
+    compiled.reset(seed=3)
+    objects.reset(seed=3)
+    actions = [np.array([0.4, -0.2, 0.1]), np.array([-0.3, 0.5, 0.2]), np.array([0.1, 0.1, -0.6])]
+    expected = np.vstack([_object_path_step(objects, a) for a in actions])
+    for a in actions:
+        compiled.step(a)
+    rec = compiled.unwrapped.recording()
+    got = np.c_[rec["x_true"], rec["x"], rec["force"], rec["hand_force"], rec["s"], rec["mu_hat"]]
+    assert np.ptp(got[:, 0:3], axis=0).max() > 1e-5  # the arm moved: the comparison is not of a robot at rest
+    np.testing.assert_array_equal(got, expected)

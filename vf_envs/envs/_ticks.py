@@ -18,8 +18,9 @@ the updater in Python and resumes the same tick (``resume=True``). An updater
 whose ``propagate`` the loop does not know makes it return with
 :data:`NEEDS_PROPAGATE` at every control tick between updates.
 
-The arithmetic is that of the earlier per-tick Python loop, operation for
-operation, so rollouts agree with it (``tests/envs/test_rollout_references.py``).
+The arithmetic is that of the object API (:class:`~vf_envs.control.FixtureController`,
+:class:`~vf_envs.sim.robot.PandaSim`, ...), operation for operation, so a
+step equals it bit for bit on one machine (``tests/envs/test_tick_loop.py``).
 """
 
 from __future__ import annotations
