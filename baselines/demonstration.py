@@ -258,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"demonstration: {len(demo)} points over {demo.times[-1] - demo.times[0]:.1f} s -> {demo_path}")
     print(f"curve: {_summary(curve)} -> {curve_path}")
-    print(f"use it: gym.make('vf_envs/CenterReaching-v0', curve={str(curve_path)!r})")
+    print(f"use it: gym.make('vf_envs/CenterReaching-v1', curve={str(curve_path)!r})")
     return 0
 
 

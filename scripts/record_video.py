@@ -3,7 +3,7 @@
 The curve, the target (red) and the EE are visible. The operator pushes the
 hand towards the target (baselines.ProportionalOperator).
 
-    python scripts/record_video.py --env vf_envs/TargetFollowing-v0 --updater lqt --seconds 20 --out reports/video.mp4
+    python scripts/record_video.py --env vf_envs/TargetFollowing-v1 --updater lqt --seconds 20 --out reports/video.mp4
 """
 
 from __future__ import annotations

@@ -20,18 +20,18 @@ from vf_envs.phase import make_updater
                                     {"updater_kwargs": [1, 2]}])  # fmt: skip
 def test_env_arguments_are_not_coerced(kwargs):
     with pytest.raises(VFError, match=next(iter(kwargs))):
-        gym.make("vf_envs/TargetFollowing-v0", updater="gn", **kwargs)
+        gym.make("vf_envs/TargetFollowing-v1", updater="gn", **kwargs)
 
 
 @pytest.mark.parametrize("kwargs", [{"physics_dt": 1e-300}, {"physics_dt": 0.05}, {"agent_dt": 5.0}])
 def test_time_steps_are_bounded(kwargs):
     """physics_dt = 1e-300 once divided by zero in the hand model; a huge agent_dt is unbounded work per step."""
     with pytest.raises(VFError, match=next(iter(kwargs))):
-        gym.make("vf_envs/TargetFollowing-v0", updater="gn", **kwargs)
+        gym.make("vf_envs/TargetFollowing-v1", updater="gn", **kwargs)
 
 
 def test_actions_and_reset_are_not_coerced():
-    env = gym.make("vf_envs/TargetFollowing-v0", updater="gn")
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="gn")
     with pytest.raises(VFError, match="takes no options"):
         env.reset(seed=0, options={"start": 0.5})
     with pytest.raises(VFError, match="seed"):

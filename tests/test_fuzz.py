@@ -182,7 +182,7 @@ def test_gym_make_kwargs(env_id, kwargs):
 
 @pytest.fixture(scope="module")
 def stepping_env():
-    env = gym.make("vf_envs/TargetFollowing-v0", updater="gn")
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="gn")
     env.reset(seed=0)
     return env
 

@@ -54,7 +54,7 @@ def test_a_second_process_loads_the_tick_loop_from_the_cache(tmp_path):
         """
         import gymnasium as gym, vf_envs
         from vf_envs.envs import _ticks
-        env = gym.make("vf_envs/CenterReaching-v0", updater="gn")
+        env = gym.make("vf_envs/CenterReaching-v1", updater="gn")
         env.reset(seed=0)
         env.step(env.action_space.sample())
         print(sum(_ticks.run_ticks.stats.cache_hits.values()), sum(_ticks.run_ticks.stats.cache_misses.values()))

@@ -199,11 +199,12 @@ def _env_page(env_id: str) -> Path:
 
 #: When an info key is there: the words of the page's "present" column, and the scenarios they mean.
 PRESENCE = {
-    "always": {"reset", "step", "reset gc", "step gc", "failure"},
-    "after a step": {"step", "step gc", "failure"},
-    "with a fixture": {"reset", "step", "failure"},
-    "after a step, with a fixture": {"step", "failure"},
-    "on failure": {"failure"},
+    "always": {"reset", "step", "reset gc", "step gc", "failure", "safety stop"},
+    "after a step": {"step", "step gc", "failure", "safety stop"},
+    "with a fixture": {"reset", "step", "failure", "safety stop"},
+    "after a step, with a fixture": {"step", "failure", "safety stop"},
+    "on failure": {"failure", "safety stop"},
+    "at a safety stop": {"safety stop"},
 }
 
 
@@ -224,7 +225,7 @@ def _observed_infos(env_id: str) -> dict[str, set[str]]:
         note("step" + suffix, env.step(np.zeros(3))[4])
         env.close()
     # A failure: a small workspace, and the hand pushing the EE out of it.
-    env = gym.make(env_id, updater="lqt", workspace_radius=reach + 0.005, action_mode="force")
+    env = gym.make(env_id, updater="lqt", workspace_radius=reach + 0.005, action_mode="force", safety="off")
     obs, _ = env.reset(seed=0)
     outward = obs[OBS.ee_position] / np.linalg.norm(obs[OBS.ee_position])
     for _ in range(250):
@@ -233,6 +234,15 @@ def _observed_infos(env_id: str) -> dict[str, set[str]]:
             break
     assert terminated and "failure" in info, "pushing the EE out of a small workspace did not end the episode"
     note("failure", info)
+    # A safety stop: a collision threshold of 1 N, and the hand pushing.
+    env = gym.make(env_id, updater="lqt", safety={"cartesian_collision": 1.0}, action_mode="force")
+    env.reset(seed=0)
+    for _ in range(250):
+        _, _, terminated, _, info = env.step(outward)
+        if terminated:
+            break
+    assert terminated and info["safety_stop"]["limit"] == "cartesian_collision", info.get("failure")
+    note("safety stop", info)
     env.close()
     return seen
 

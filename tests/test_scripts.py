@@ -82,7 +82,7 @@ COMPARISON_HEADER = "| updater | pass: peak |ṡ| [m/s] | pass: peak |s̈| [m/s�
 EXPECT: dict[str, Expect] = {
     "bench_env.py": Expect(
         stdout=("| id | updater | env real-time factor | raw mj_step factor | overhead / physics |",
-                "| vf_envs/CenterReaching-v0 | gc | ", "| vf_envs/TargetFollowing-v0 | gc | ",
+                "| vf_envs/CenterReaching-v1 | gc | ", "| vf_envs/TargetFollowing-v1 | gc | ",
                 "| part of one tick (target following) | µs per tick, median |", "| env tick, lqt, scripted user 0 | ",
                 "wrote bench_env.json"),
         json={"bench_env.json": ("steps", "repeats", "rows", "profile_us")}),

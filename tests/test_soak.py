@@ -24,8 +24,8 @@ from baselines.random_hand import RandomHandOperator
 
 SOAK_STEPS = int(os.environ.get("VF_SOAK_STEPS", "1000000"))
 WARMUP = 0.05  # the first 5 % of the steps fill caches and allocators; RSS is compared from there
-FIXTURES = (("gn", "vf_envs/TargetFollowing-v0"), ("lqt", "vf_envs/CenterReaching-v0"),
-            ("vm", "vf_envs/TargetFollowing-v0"), ("gc", "vf_envs/CenterReaching-v0"))  # fmt: skip
+FIXTURES = (("gn", "vf_envs/TargetFollowing-v1"), ("lqt", "vf_envs/CenterReaching-v1"),
+            ("vm", "vf_envs/TargetFollowing-v1"), ("gc", "vf_envs/CenterReaching-v1"))  # fmt: skip
 
 
 def _rss_bytes() -> int:

@@ -118,7 +118,7 @@ def _read_only_install(dist, tmp_path):
         path.chmod(0o777 if path == home or home in path.parents else (0o755 if path.is_dir() else 0o644))
     os.chmod(venv / "bin" / "python", 0o755)
     env = {"PATH": os.environ["PATH"], "HOME": str(home), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    program = "import gymnasium as gym, vf_envs; e = gym.make('vf_envs/CenterReaching-v0', updater='gn'); " \
+    program = "import gymnasium as gym, vf_envs; e = gym.make('vf_envs/CenterReaching-v1', updater='gn'); " \
               "e.reset(seed=0); e.step(e.action_space.sample())"  # fmt: skip
     cmd = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups", str(venv / "bin" / "python"), "-c", program]
     probe = subprocess.run([*cmd[:-1], "import numpy, mujoco, gymnasium"], cwd=home, env=env, capture_output=True,

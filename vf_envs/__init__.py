@@ -8,7 +8,7 @@ environments of a simulated Panda under admittance guidance
 (:mod:`vf_envs.envs`), registered on import:
 
 >>> import gymnasium as gym, vf_envs
->>> env = gym.make("vf_envs/TargetFollowing-v0", updater="lqt")   # doctest: +SKIP
+>>> env = gym.make("vf_envs/TargetFollowing-v1", updater="lqt")   # doctest: +SKIP
 
 A task of your own is a :class:`vf_envs.envs.Task` subclass passed to
 :func:`register_task` (docs/design.md §4); a phase updater of your own is

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write", "json_safe", "make_shareable", "read_text_lines"]
+__all__ = ["atomic_write", "check_regular_file", "json_safe", "make_shareable", "read_text_lines"]
 
 
 def make_shareable(path: str | os.PathLike[str]) -> None:
@@ -40,6 +40,27 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def check_regular_file(path: str | os.PathLike[str], max_bytes: int) -> int:
+    """The size of ``path`` if it is a regular file of at most ``max_bytes``; else a one-line ``VFError``.
+
+    Checked with ``stat`` before anything is read: a FIFO, a device or a directory is refused without
+    opening it (a FIFO would block the read, ``/dev/zero`` never end it).
+    """
+    import stat as stat_module
+
+    from vf_envs.errors import VFError
+
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise VFError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from exc
+    if not stat_module.S_ISREG(info.st_mode):
+        raise VFError(f"{str(path)!r} is not a regular file")
+    if info.st_size > max_bytes:
+        raise VFError(f"{str(path)!r} has {info.st_size} bytes, more than the {max_bytes} allowed")
+    return info.st_size
 
 
 def read_text_lines(path: str | os.PathLike[str]) -> list[str]:

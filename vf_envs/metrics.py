@@ -18,6 +18,7 @@ from vf_envs.errors import VFError
 __all__ = [
     "ForceRates",
     "RateStats",
+    "acceleration_band_power",
     "dimensionless_squared_jerk",
     "force_rates",
     "holding_force",
@@ -139,6 +140,30 @@ def low_pass(signal: Any, dt: float, cutoff: float, order: int = 2) -> np.ndarra
     sos = butter(order, design / nyquist, output="sos")
     out = sosfiltfilt(sos, arr, axis=0)
     return out[:, 0] if np.ndim(signal) == 1 else out
+
+
+def acceleration_band_power(position: Any, dt: float, band: tuple[float, float], order: int = 4) -> np.ndarray:
+    """‖ẍ‖² of a position signal within a frequency band, per sample [(m/s²)²]: the vibration in that band.
+
+    ẍ by central second differences (the ends repeat their neighbours), then
+    a zero-phase band-pass (Butterworth of ``order``, forward-backward, so
+    the gain is the square of the design's: -6 dB at the band edges). Its
+    mean over a stretch of samples is the power of ẍ in the band there
+    (Parseval); a sine of amplitude A at f inside the band gives
+    (2πf)⁴A²/2 per axis.
+    """
+    arr = _signal(position, 16)
+    dt = positive_float("dt", dt)
+    low, high = (positive_float("band[0]", band[0]), positive_float("band[1]", band[1]))
+    nyquist = 0.5 / dt
+    if not low < high < nyquist:
+        raise VFError(f"band must be (low, high) with low < high < the Nyquist frequency {nyquist:g} Hz, got {band}")
+    acc = np.empty_like(arr)
+    acc[1:-1] = (arr[2:] - 2.0 * arr[1:-1] + arr[:-2]) / dt**2
+    acc[0], acc[-1] = acc[1], acc[-2]
+    sos = butter(integer("order", order, minimum=1), (low / nyquist, high / nyquist), btype="bandpass", output="sos")
+    filtered = sosfiltfilt(sos, acc, axis=0)
+    return np.sum(filtered**2, axis=1)
 
 
 class ForceRates(NamedTuple):

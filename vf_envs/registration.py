@@ -1,17 +1,21 @@
 """Registration of the tasks' environment ids with Gymnasium (all in one place).
 
 Every registered task (:data:`vf_envs.envs.tasks.TASKS`) gets the id
-``vf_envs/<env_name>-v0``, its step limit from the task's duration:
+``vf_envs/<env_name>-v1``, its step limit from the task's duration:
 
 =============================== ================= ============ ==================================
 id                              task              length       default curve
 =============================== ================= ============ ==================================
-``vf_envs/CenterReaching-v0``   center reaching   3000 steps   ``demonstrated_arc`` (r ≈ 10 cm)
-``vf_envs/TargetFollowing-v0``  target following  2500 steps   ``demonstrated_monitor_path`` (3.65 m)
+``vf_envs/CenterReaching-v1``   center reaching   3000 steps   ``demonstrated_arc`` (r ≈ 10 cm)
+``vf_envs/TargetFollowing-v1``  target following  2500 steps   ``demonstrated_monitor_path`` (3.65 m)
 =============================== ================= ============ ==================================
 
 At the default agent step of 20 ms these are 60 s and 50 s, the run lengths
 of the paper (Sec. IV-B, IV-C). :func:`register_task` adds a task of your own.
+
+``-v0`` (Gymnasium's convention: a changed behaviour gets a new version, the
+old one stays) is each id with its earlier defaults, :data:`V0_DEFAULTS`:
+the admittance relative to the moving reference and no safety limits.
 """
 
 from __future__ import annotations
@@ -19,35 +23,44 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from vf_envs.envs.tasks import TASKS, Task, add_task
+from vf_envs.errors import VFError
 
-__all__ = ["ENV_IDS", "TASK_ENV_IDS", "env_id", "register_envs", "register_task"]
+__all__ = ["ENV_IDS", "ENV_VERSION", "LEGACY_ENV_IDS", "TASK_ENV_IDS", "V0_DEFAULTS", "env_id", "register_envs",
+           "register_task"]  # fmt: skip
 
 _ENTRY = "vf_envs.envs.vf_env:VirtualFixtureEnv"
-#: The Gymnasium id of each registered task (the one map; :func:`register_task` adds to it).
+#: The current version of every env id (``vf_envs/<env_name>-v<ENV_VERSION>``).
+ENV_VERSION = 1
+#: What ``-v0`` sets against the current defaults (docs/design.md §7.2; the envs' Version History).
+V0_DEFAULTS = {"reference": "relative", "safety": "off"}
+#: The current Gymnasium id of each registered task (the one map; :func:`register_task` adds to it).
 TASK_ENV_IDS: dict[str, str] = {}
 
 
-def env_id(task: str) -> str:
-    """The Gymnasium id of a registered task, e.g. ``vf_envs/CenterReaching-v0``."""
+def env_id(task: str, version: int = ENV_VERSION) -> str:
+    """The Gymnasium id of a registered task, e.g. ``vf_envs/CenterReaching-v1`` (``version=0``: its ``-v0``)."""
     from vf_envs.envs.tasks import make_task  # validates the name
 
-    return f"vf_envs/{type(make_task(task)).env_name}-v0"
+    if version not in (0, ENV_VERSION):
+        raise VFError(f"env versions are 0 and {ENV_VERSION}, got {version!r}")
+    return f"vf_envs/{type(make_task(task)).env_name}-v{version}"
 
 
 def register_task(task: type[Task]) -> str:
-    """Register a Task subclass and its env id ``vf_envs/<env_name>-v0``; return the id (idempotent).
+    """Register a Task subclass and its env ids ``vf_envs/<env_name>-v1`` (and ``-v0``); return the first (idempotent).
 
     The id's step limit is the task's duration at the 20 ms agent step; the
     runner (``vf-report --tasks``), the report and ``vf-train`` take it by its
     :attr:`~vf_envs.envs.tasks.Task.name`.
     """
     add_task(task)
-    gym_id = f"vf_envs/{task.env_name}-v0"
-    if gym_id not in registry:
-        register(id=gym_id, entry_point=_ENTRY, max_episode_steps=task().max_episode_steps(),
-                 kwargs={"task": task.name})  # fmt: skip
-    TASK_ENV_IDS[task.name] = gym_id
-    return gym_id
+    steps = task().max_episode_steps()
+    for version, defaults in ((ENV_VERSION, {}), (0, V0_DEFAULTS)):
+        gym_id = f"vf_envs/{task.env_name}-v{version}"
+        if gym_id not in registry:
+            register(id=gym_id, entry_point=_ENTRY, max_episode_steps=steps, kwargs={"task": task.name, **defaults})
+    TASK_ENV_IDS[task.name] = f"vf_envs/{task.env_name}-v{ENV_VERSION}"
+    return TASK_ENV_IDS[task.name]
 
 
 def register_envs() -> None:
@@ -57,5 +70,7 @@ def register_envs() -> None:
 
 
 register_envs()
-#: The ids of the built-in tasks (center reaching, target following).
+#: The current ids of the built-in tasks (center reaching, target following).
 ENV_IDS = tuple(TASK_ENV_IDS.values())
+#: Their ``-v0`` ids (the earlier defaults, :data:`V0_DEFAULTS`).
+LEGACY_ENV_IDS = tuple(i.replace(f"-v{ENV_VERSION}", "-v0") for i in ENV_IDS)

@@ -56,6 +56,7 @@ __all__ = ["AXES", "DEFAULT_AXES", "Cell", "load_grid", "parse_axis", "plan", "s
 #: Axis name -> (the RunSpec field it sets, its allowed values; the default first).
 AXES: dict[str, tuple[str, tuple[str, ...]]] = {
     "reference": ("reference", SETTINGS["reference"]),
+    "safety": ("safety", SETTINGS["safety"]),
     "lqt_x_prediction": ("lqt_x_prediction", SETTINGS["lqt_x_prediction"]),
     "lqt_dt": ("lqt_dt", SETTINGS["lqt_dt"]),
     "lqt_weights": ("lqt_weights", SETTINGS["lqt_weights"]),

@@ -98,15 +98,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--operator", default="scripted", choices=("scripted", "ppo", "both"),
                    help="simulated users: scripted human models, shipped PPO policies, or both (default scripted)")  # fmt: skip
     add_policy_argument(p)
-    p.add_argument("--reference", default="relative", choices=SETTINGS["reference"],
-                   help="admittance form: relative = M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + K(μ̂-μ) = F with μ̇, μ̈ of eq. 4 (default); "
-                   "static = eq. 17 as printed")  # fmt: skip
+    p.add_argument("--reference", default=SETTINGS["reference"][0], choices=SETTINGS["reference"],
+                   help="admittance form: static = eq. 17 as printed (default); relative = M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + "
+                   "K(μ̂-μ) = F with μ̇, μ̈ of eq. 4")  # fmt: skip
+    p.add_argument("--safety", default=SETTINGS["safety"][0], choices=SETTINGS["safety"],
+                   help="panda: a run that crosses one of the Panda's limits ends in a safety stop, as the robot's "
+                   "reflex would end it (default); off: no limits (a numerical divergence still ends it)")  # fmt: skip
     p.add_argument("--curves", default="demonstrated", choices=CURVE_SETS,
                    help="demonstrated: the tasks' default curves, recorded by kinesthetic teaching (default); "
                    "exact: the analytic shapes they demonstrate")  # fmt: skip
     p.add_argument("--lqt-x-prediction", default="task", choices=SETTINGS["lqt_x_prediction"],
-                   help="how the LQT sees x over its window: task = each task's preset (default); constant_velocity "
-                   "= x + kΔt·ẋ; hold = x fixed (Algorithm 1 as printed)")  # fmt: skip
+                   help="how the LQT sees x over its window: task = each task's preset (default; both hold it, as "
+                   "Algorithm 1 is printed); constant_velocity = x + kΔt·ẋ; hold = x fixed")  # fmt: skip
     p.add_argument("--sensor-noise", default="on", choices=SETTINGS["sensor_noise"],
                    help="on: quantised joint encoders, velocity estimate and F/T noise (vf_envs.sim.sensors, default); "
                    "off: exact measurements")  # fmt: skip
@@ -128,6 +131,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def finding_lines(summary: dict) -> list[str]:
+    """One line per finding of a report's summary: verdict, effect and interval of its weakest link."""
+    return [f"{item['verdict']:>9}  {item['name']}: {item['measured']}" for item in summary.get("findings", [])]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -183,7 +191,10 @@ def main(argv: list[str] | None = None) -> int:
                 raise
         config["sweep_wall_s"] = round(time.perf_counter() - start, 1)
         config["workers"] = args.workers or os.cpu_count()
-        write_report(rows, args.out, protocol=args.protocol, seed=args.seed, config=config, figures=not args.no_figures)
+        summary = write_report(rows, args.out, protocol=args.protocol, seed=args.seed, config=config,
+                               figures=not args.no_figures)  # fmt: skip
+        for line in finding_lines(summary):
+            print(line)
         if failed:
             print(f"vf-report: wrote a report on {len(rows)} of {len(specs)} runs; {failed}", file=sys.stderr)
             return 1

@@ -18,12 +18,22 @@ The findings (Braglia et al., RA-L 2024, Sec. IV and Table I; docs/design.md §7
 ====================  ==========================================================
 ``dsj_s``             DSJ(s) (eq. 21 as printed): LQT < VM < GN
 ``dsj_x``             DSJ(ẍ) (eq. 21 as printed): LQT < GN and LQT < GC
+``dsj_x_order``       DSJ(ẍ) in Table I's order: LQT < VM < GN < GC
 ``eds_angle_spread``  near the EDS, d∠F/dt: GN's upper quartile and 95th
                       percentile above LQT's
 ``eds_abs_similar``   near the EDS, d|F|/dt: median ratio GN/LQT within 0.5-2
 ``error_vs_gc``       every updater's ‖e‖ within 0.5-2x of GC's
 ``lqt_reaches_more``  LQT reaches the centre (within 1 cm) more often than GN
+``gc_more_force``     Fig. 6c: ‖F‖ with each fixture below GC's
+``holding_below_gc``  Fig. 6d: ‖F‖ - |F_τ| with each fixture below GC's
+``vm_vibration``      VM's ẍ in the vibration band, in the bends: above the
+                      LQT's, and above GC's relative to the straights
 ====================  ==========================================================
+
+Each carries the paper's words it tests (``Finding.quote``). A "similar" or
+"within" claim is an equivalence test: it holds only if the whole 95 %
+interval of the ratio lies inside its margin (a factor of 2 here), which is
+stricter than the two one-sided tests at 5 % each.
 
 To add one: append a :class:`Finding` to :data:`FINDINGS` (a statistic is a
 :class:`RowMean`, :class:`PooledQuantile` or :class:`RatioOfSums`, or any
@@ -179,33 +189,64 @@ class Link:
 
 @dataclass(frozen=True)
 class Finding:
-    """A claim of the paper, as links that must all hold."""
+    """A claim of the paper, as links that must all hold; ``quote``: the paper's words it tests, with their place."""
 
     name: str
     claim: str
     links: tuple[Link, ...]
+    quote: str = ""
 
 
 def _gn_lqt(rate: str, q: float, rule: str) -> Link:
     return Link("center_reaching", PooledQuantile(rate, q), "gn", "lqt", rule)
 
 
+_SMOOTHER = "\"The results in Table I show an improvement in smoothness with the proposed LQT algorithm\" (Sec. IV-C, Table I)"
+_FIXTURES = ("gn", "lqt", "vm")
+
+
+def _below_gc(key: str) -> tuple[Link, ...]:
+    return tuple(Link("target_following", RowMean(key), u, "gc", "less") for u in _FIXTURES)
+
+
 #: The paper's findings, in the order of the report.
 FINDINGS: tuple[Finding, ...] = (
     Finding("dsj_s", "DSJ(s), eq. 21 as printed: LQT < VM < GN",
             (Link("target_following", RowMean("dsj_s"), "lqt", "vm", "less"),
-             Link("target_following", RowMean("dsj_s"), "vm", "gn", "less"))),
+             Link("target_following", RowMean("dsj_s"), "vm", "gn", "less")), _SMOOTHER),
     Finding("dsj_x", "DSJ(ẍ), eq. 21 as printed: LQT < GN and LQT < GC",
             (Link("target_following", RowMean("dsj_x"), "lqt", "gn", "less"),
-             Link("target_following", RowMean("dsj_x"), "lqt", "gc", "less"))),
+             Link("target_following", RowMean("dsj_x"), "lqt", "gc", "less")), _SMOOTHER),
+    Finding("dsj_x_order", "DSJ(ẍ), eq. 21 as printed, in Table I's order: LQT < VM < GN < GC",
+            (Link("target_following", RowMean("dsj_x"), "lqt", "vm", "less"),
+             Link("target_following", RowMean("dsj_x"), "vm", "gn", "less"),
+             Link("target_following", RowMean("dsj_x"), "gn", "gc", "less")), _SMOOTHER),
     Finding("eds_angle_spread", "Near the EDS: GN's d∠F/dt upper quartile and 95th percentile above LQT's",
-            (_gn_lqt("angle", 0.75, "greater"), _gn_lqt("angle", 0.95, "greater"))),
-    Finding("eds_abs_similar", "Near the EDS: similar d|F|/dt (median ratio GN/LQT within 0.5-2)",
-            (_gn_lqt("abs", 0.5, "within"),)),
-    Finding("error_vs_gc", "Every updater's ‖e‖ within 0.5-2x of GC's",
-            tuple(Link("target_following", RowMean("error_cm"), u, "gc", "within") for u in ("gn", "lqt", "vm"))),
+            (_gn_lqt("angle", 0.75, "greater"), _gn_lqt("angle", 0.95, "greater")),
+            "\"the GN case exhibits larger variations of the rate of change of ∠F\" (Sec. IV-B, Fig. 5e)"),
+    Finding("eds_abs_similar", "Near the EDS: similar d|F|/dt, the median ratio GN/LQT equivalent to 1 within a factor "
+            "of 2 (0.5-2)", (_gn_lqt("abs", 0.5, "within"),),
+            "\"the rate of change of |F| is similar for both algorithms\" (Sec. IV-B, Fig. 5d)"),
+    Finding("error_vs_gc", "Every updater's ‖e‖ equivalent to GC's within a factor of 2 (0.5-2)",
+            tuple(Link("target_following", RowMean("error_cm"), u, "gc", "within") for u in _FIXTURES),
+            "\"in the four cases the robot succeeded to follow μ_t with a limited error e\" (Sec. IV-C, Table I)"),
     Finding("lqt_reaches_more", "LQT reaches the centre (within 1 cm) more often than GN",
-            (Link("center_reaching", RatioOfSums("reaches_within_1cm", "reaches"), "lqt", "gn", "greater"),)),
+            (Link("center_reaching", RatioOfSums("reaches_within_1cm", "reaches"), "lqt", "gn", "greater"),),
+            "\"reaching the center of γ(ŝ) is not problematic in the LQT case, while it becomes complicated for the GN "
+            "case\" (Sec. IV-B, Fig. 5b)"),
+    Finding("gc_more_force", "‖F‖ with each fixture (GN, LQT, VM) below GC's", _below_gc("force_N"),
+            "\"The outcome, on average, is a significant larger effort required for the GC case, described in Fig. 6c "
+            "with the norm of the acquired force measurements\" (Sec. IV-C)"),
+    Finding("holding_below_gc", "The holding force ‖F‖ - |F_τ| with each fixture (GN, LQT, VM) below GC's",
+            _below_gc("holding_force_N"),
+            "\"as the GN, LQT and VM algorithms impose a virtual constrain, they exhibit substantial lower effort "
+            "requirements if compared to the GC case\" (Sec. IV-C, Fig. 6d)"),
+    Finding("vm_vibration", "VM vibrates where the curve bends: the power of ẍ in the vibration band "
+            "(docs/design.md §6) in the bends above the LQT's, and its bends-to-straights ratio above GC's (the hand's "
+            "own)", (Link("target_following", RowMean("vibration_bends"), "vm", "lqt", "greater"),
+                     Link("target_following", RowMean("vibration_bend_ratio"), "vm", "gc", "greater")),
+            "\"the VM algorithm in (20) showed slight vibration, especially in regions with high curvature\" "
+            "(Sec. IV-C, Fig. 6e)"),
 )  # fmt: skip
 
 
@@ -275,6 +316,6 @@ def evaluate(finding: Finding, rows: Sequence[dict[str, Any]], runs_dir: str | P
         return (rank, margin)
 
     _, weakest = min(zip(finding.links, links), key=weakness)
-    return {"name": finding.name, "claim": finding.claim, "holds": holds, "effect": weakest["effect"],
+    return {"name": finding.name, "claim": finding.claim, "quote": finding.quote, "holds": holds, "effect": weakest["effect"],
             "ci_low": weakest["ci_low"], "ci_high": weakest["ci_high"], "n_runs": sum(weakest["n_runs"]),
             "weakest_link": weakest["link"], "links": links}  # fmt: skip

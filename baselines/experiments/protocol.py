@@ -25,7 +25,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from vf_envs import VFError
+from vf_envs.control.admittance import ADMITTANCE_FORMS
 from vf_envs.envs.tasks import make_task
+from vf_envs.registration import ENV_VERSION
+from vf_envs.sim.safety import SAFETY_CHOICES
 
 __all__ = ["CURVE_SETS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "learned_policy",
            "parse_updaters", "task_updaters"]
@@ -35,7 +38,8 @@ CURVE_SETS = ("demonstrated", "exact")
 
 #: The modelling choices a sweep can vary, each with its allowed values (the default first).
 SETTINGS: dict[str, tuple[str, ...]] = {
-    "reference": ("relative", "static"),
+    "reference": ADMITTANCE_FORMS,
+    "safety": SAFETY_CHOICES,
     "curves": CURVE_SETS,
     "lqt_x_prediction": ("task", "constant_velocity", "hold"),
     "sensor_noise": ("on", "off"),
@@ -128,9 +132,12 @@ class RunSpec:
         seed: seed of this run (env noise and operator noise).
         duration: simulated duration [s].
         operator: "scripted" (or "ppo", learned operators).
-        reference: admittance form, "relative" (M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) +
-            K(μ̂ - μ) = F, μ̇ and μ̈ of eq. 4; the default) or "static" (eq. 17
-            as printed).
+        reference: admittance form, "static" (eq. 17 as printed; the
+            default) or "relative" (M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F,
+            μ̇ and μ̈ of eq. 4).
+        safety: "panda" (the run ends in a safety stop where the robot
+            crosses one of the Panda's limits, vf_envs.sim.safety; the
+            default) or "off".
         curves: "demonstrated" (the tasks' default curves, recorded by
             kinesthetic teaching) or "exact" (the analytic shapes they
             demonstrate).
@@ -163,7 +170,8 @@ class RunSpec:
     seed: int
     duration: float
     operator: str = "scripted"
-    reference: str = "relative"
+    reference: str = SETTINGS["reference"][0]
+    safety: str = SETTINGS["safety"][0]
     curves: str = "demonstrated"
     lqt_x_prediction: str = "task"
     sensor_noise: str = "on"
@@ -193,13 +201,17 @@ class RunSpec:
 
     @property
     def run_id(self) -> str:
-        """File-name-safe unique name (settings that differ from the defaults are appended)."""
+        """File-name-safe unique name: the env version, then the settings that differ from the defaults.
+
+        The version (``-v1``, :data:`vf_envs.registration.ENV_VERSION`) keeps a sweep from reusing the runs
+        of an earlier version of the envs, whose defaults differ.
+        """
         relevant = [name for name in SETTINGS if name not in _APPLIES or _APPLIES[name](self)]
         suffix = "".join(f"-{getattr(self, name)}" for name in relevant if getattr(self, name) != SETTINGS[name][0])
         if self.policy_digest:
             suffix += f"-pol{self.policy_digest[:12]}"
         return (f"{self.task}-{self.updater}-{self.operator}-u{self.user:02d}-{self.hand}"
-                f"-r{self.repetition}-s{self.seed}-{self.duration:g}s{suffix}")  # fmt: skip
+                f"-r{self.repetition}-s{self.seed}-{self.duration:g}s-v{ENV_VERSION}{suffix}")  # fmt: skip
 
 
 @dataclass(frozen=True)

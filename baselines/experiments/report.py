@@ -19,7 +19,9 @@ summary.json::
                                    "time_within_s": {"5mm", "10mm", "20mm"}, "reach_rate", "reaches",
                                    "phase_spread_near_centre_mm", "n_runs", "n_failed"}},
      "tasks": {task: {updater: {metric: {"mean", "std"}, "n_runs", "n_failed"}}},
-     "findings": [{"claim", "holds", "measured"}],
+     "findings": [{"name", "claim", "quote", "holds", "verdict", "measured", "effect", "ci_low", "ci_high",
+                   "n_runs", "weakest_link", "links": [{"link", "task", "n_runs", "effect", "ci_low", "ci_high",
+                                                        "holds"}]}],
      "operators": {kind: {"target_following", "center_reaching", "tasks", "findings"}},
      "calibration": [{"task", "statistic", "label", "updater", "ppo", "scripted", "ratio",
                       "low", "high", "within"}]}
@@ -61,6 +63,7 @@ import numpy as np
 
 from baselines._common import package_versions
 from baselines.experiments.calibration import calibration, calibration_lines
+from baselines.experiments.findings import FINDINGS, evaluate
 from baselines.experiments.protocol import PAPER_TASKS
 from baselines.experiments.runner import NEAR_EDS, NEAR_RADII_MM, REACHED, load_log, report_settings
 from vf_envs._io import atomic_write, json_safe
@@ -135,7 +138,17 @@ def _sorted_updaters(names) -> list[str]:
 
 #: The target-following values averaged over runs (mean ± std of one value per run).
 _TF_PER_RUN = ("force_N", "phase_lag_mm", "dsj_s", "dsj_x", "dsj_s_integral", "dsj_x_integral", "dsj_s_jerk",
-               "dsj_x_jerk", "dsj_s_jerk_integral", "dsj_x_jerk_integral")  # fmt: skip
+               "dsj_x_jerk", "dsj_s_jerk_integral", "dsj_x_jerk_integral", "vibration_bends", "vibration_straights",
+               "vibration_bend_ratio")  # fmt: skip
+#: Eq. 21's DSJ(ẍ) with x in mm is 10⁶ times the value with x in m (τ keeps L in m): the paper's units, most
+#: likely (docs/design.md §7.4).
+MM2_PER_M2 = 1e6
+
+
+def _stops(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """{"n_safety_stops", "safety_stops": {limit: runs}} of a set of runs (vf_envs.sim.safety)."""
+    limits = [r["safety_stop"] for r in rows if r.get("safety_stop")]
+    return {"n_safety_stops": len(limits), "safety_stops": {k: limits.count(k) for k in sorted(set(limits))}}
 
 
 def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: int,
@@ -156,8 +169,10 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
                  "holding_force_N": _pooled(sel, "holding_force_N", "holding_force_std_N")}  # fmt: skip
         for key in _TF_PER_RUN:
             entry[key] = _mean_std([r.get(key) for r in sel])
+        entry["dsj_x_mm"] = {k: None if v is None else v * MM2_PER_M2 for k, v in entry["dsj_x"].items()}
         entry["n_runs"] = len(sel)
         entry["n_failed"] = sum(1 for r in sel if r.get("failure"))
+        entry.update(_stops(sel))
         summary["target_following"][upd] = entry
     cr = [r for r in rows if r["task"] == "center_reaching"]
     for upd in _sorted_updaters(r["updater"] for r in cr):
@@ -177,6 +192,7 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
             "phase_spread_near_centre_mm": spread,
             "n_runs": len(sel),
             "n_failed": sum(1 for r in sel if r.get("failure")),
+            **_stops(sel),
         }
     summary["tasks"] = {}
     for task in sorted({r["task"] for r in rows} - set(PAPER_TASKS)):  # registered tasks of one's own
@@ -188,14 +204,15 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
             sel = [r for r in sel_task if r["updater"] == upd]
             summary["tasks"][task][upd] = {**{k: _mean_std([r.get(k) for r in sel]) for k in keys},
                                            "n_runs": len(sel), "n_failed": sum(1 for r in sel if r.get("failure"))}  # fmt: skip
-    summary["findings"] = [{"claim": c, "holds": ok, "measured": m} for c, ok, m in _checks(summary)]
+    summary["findings"] = _findings(rows, runs_dir, seed)
     return summary
 
 
 #: Row fields that describe a run rather than measure it.
 _BOOKKEEPING = {"run_id", "task", "updater", "operator", "reference", "curves", "lqt_x_prediction", "sensor_noise",
                 "reaching_goal", "lqt_dt", "lqt_weights", "user", "hand", "repetition", "seed", "duration", "expertise",
-                "hand_side", "failure", "simulated_s", "wall_s", "mean_iterations"}  # fmt: skip
+                "hand_side", "failure", "safety", "safety_stop", "safety_stop_s", "simulated_s", "wall_s",
+                "mean_iterations"}  # fmt: skip
 
 
 def _pooled_rates(rows: list[dict[str, Any]], runs_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -216,52 +233,32 @@ def _pooled_rates(rows: list[dict[str, Any]], runs_dir: Path) -> tuple[np.ndarra
     return np.concatenate(mods), np.concatenate(angs), np.concatenate(nears), spread
 
 
-# ------------------------------------------------------------------ checks
-def _checks(summary: dict[str, Any]) -> list[tuple[str, bool, str]]:
-    """(claim of the paper, whether it holds here, the measured numbers) -- measured facts only."""
-    tf, cr = summary["target_following"], summary["center_reaching"]
+# ---------------------------------------------------------------- findings
+def _findings(rows: list[dict[str, Any]], runs_dir: Path, seed: int) -> list[dict[str, Any]]:
+    """Each finding of :data:`~baselines.experiments.findings.FINDINGS` the sweep has runs for, judged by the bootstrap.
 
-    def m(upd, key):
-        return (tf.get(upd, {}).get(key) or {}).get("mean")
-
+    A finding is judged when every link's task has runs of both its updaters; its verdict is "holds", "fails"
+    or "undecided" with the effect and 95 % interval of its weakest link (:func:`findings.evaluate`, seeded with
+    the sweep's seed).
+    """
+    present = {(r["task"], r["updater"]) for r in rows}
     out = []
-    v = {u: m(u, "dsj_s") for u in ("lqt", "vm", "gn")}
-    if None not in v.values():
-        out.append(("DSJ(s), eq. 21 as printed: LQT < VM < GN", v["lqt"] < v["vm"] < v["gn"],
-                    ", ".join(f"{u.upper()} {x:.3g}" for u, x in v.items())))  # fmt: skip
-    v = {u: m(u, "dsj_x") for u in ("lqt", "vm", "gn", "gc")}
-    if None not in v.values():
-        out.append(("DSJ(ẍ), eq. 21 as printed: LQT < GN and LQT < GC", v["lqt"] < v["gn"] and v["lqt"] < v["gc"],
-                    ", ".join(f"{u.upper()} {x:.3g}" for u, x in v.items())
-                    + "; LQT phase lag {:.2f} mm, GN {:.2f} mm; ‖F‖ LQT {:.2f} N, GN {:.2f} N".format(
-                        m("lqt", "phase_lag_mm"), m("gn", "phase_lag_mm"), m("lqt", "force_N"), m("gn", "force_N"))))  # fmt: skip
-    if "gn" in cr and "lqt" in cr:
-        g, lq = cr["gn"]["force_rate_angle_near_eds"], cr["lqt"]["force_rate_angle_near_eds"]
-        ga, la = cr["gn"]["force_rate_angle"], cr["lqt"]["force_rate_angle"]
-        ok = g["q3"] > lq["q3"] and g["p95"] > lq["p95"]
-        out.append(("Center reaching, near the EDS (EE within 2 cm of the goal): GN's d∠F/dt upper quartile and 95th "
-                    "percentile above LQT's", ok,
-                    f"q3 GN {g['q3']:.2f} vs LQT {lq['q3']:.2f} rad/s, p95 GN {g['p95']:.1f} vs LQT {lq['p95']:.1f} rad/s "
-                    f"(whole runs: q3 {ga['q3']:.2f} vs {la['q3']:.2f}, p95 {ga['p95']:.1f} vs {la['p95']:.1f})"))  # fmt: skip
-        gm, lm = cr["gn"]["force_rate_abs_near_eds"]["median"], cr["lqt"]["force_rate_abs_near_eds"]["median"]
-        wm = cr["gn"]["force_rate_abs"]["median"] / cr["lqt"]["force_rate_abs"]["median"]
-        out.append(("Center reaching, near the EDS: similar d|F|/dt (median ratio GN/LQT within 0.5-2)",
-                    0.5 <= gm / lm <= 2.0, f"median GN {gm:.2f} vs LQT {lm:.2f} N/s (ratio {gm / lm:.2f}; whole runs "
-                    f"{wm:.2f})"))  # fmt: skip
-        gr, lr = cr["gn"]["reach_rate"], cr["lqt"]["reach_rate"]
-        tw = {u: cr[u]["time_within_s"]["10mm"] for u in ("gn", "lqt")}
-        out.append(("Center reaching: LQT reaches the centre (within 1 cm) at least as often as GN", lr >= gr,
-                    f"reach rate GN {gr:.2f} ({cr['gn']['reaches']} reaches) vs LQT {lr:.2f} ({cr['lqt']['reaches']}); "
-                    f"within 10 mm GN {tw['gn']:.2f} vs LQT {tw['lqt']:.2f} s/run; phase spread within 1 cm of the centre "
-                    f"GN {cr['gn']['phase_spread_near_centre_mm']:.0f} vs LQT {cr['lqt']['phase_spread_near_centre_mm']:.0f} mm; "
-                    f"runs ended by a physics failure GN {cr['gn']['n_failed']}/{cr['gn']['n_runs']}, "
-                    f"LQT {cr['lqt']['n_failed']}/{cr['lqt']['n_runs']}"))  # fmt: skip
-    if "gc" in tf:
-        ref = m("gc", "error_cm")
-        ratios = {u: m(u, "error_cm") / ref for u in tf if u != "gc" and m(u, "error_cm") is not None}
-        out.append(("Every updater's ‖e‖ within 0.5-2x of GC's", all(0.5 <= r <= 2.0 for r in ratios.values()),
-                    ", ".join(f"{u.upper()} {r:.2f}x" for u, r in ratios.items()) + f" (GC {ref:.2f} cm)"))  # fmt: skip
+    for finding in FINDINGS:
+        if not all((link.task, link.a) in present and (link.task, link.b) in present for link in finding.links):
+            continue
+        result = evaluate(finding, rows, runs_dir, seed=seed)
+        effect, low, high = result["effect"], result["ci_low"], result["ci_high"]
+        measured = (f"weakest link {result['weakest_link']}: effect {effect:.3g}" if effect is not None else
+                    f"weakest link {result['weakest_link']}: not measurable")  # fmt: skip
+        if low is not None and high is not None:
+            measured += f", 95 % interval [{low:.3g}, {high:.3g}]"
+        measured += f", {result['n_runs']} runs"
+        out.append({**result, "verdict": VERDICTS[result["holds"]], "measured": measured})
     return out
+
+
+#: The words of a verdict (findings.evaluate's holds: True, False, None).
+VERDICTS = {True: "holds", False: "fails", None: "undecided"}
 
 
 # ----------------------------------------------------------------- figures
@@ -366,10 +363,26 @@ def _title(ax, text: str) -> None:
     ax.set_title(text, loc="left", fontsize=10)
 
 
-def _updater_handles(updaters: Sequence[str]) -> list:
+def _updater_handles(updaters: Sequence[str], rows: Sequence[dict[str, Any]] = ()) -> list:
+    """One legend entry per updater, with how many of its ``rows`` ended in a safety stop."""
     from matplotlib.lines import Line2D
 
-    return [Line2D([], [], color=_COLOURS.get(upd, "grey"), lw=2, label=upd.upper()) for upd in updaters]
+    def label(upd):
+        sel = [r for r in rows if r["updater"] == upd]
+        stops = sum(1 for r in sel if r.get("safety_stop"))
+        return f"{upd.upper()} ({stops} of {len(sel)} runs: safety stop)" if stops else upd.upper()
+
+    return [Line2D([], [], color=_COLOURS.get(upd, "grey"), lw=2, label=label(upd)) for upd in updaters]
+
+
+#: Where a drawn run ended in a safety stop: its last EE position, this marker in the updater's colour.
+_STOP_MARKER = {"marker": "X", "ms": 11, "mec": "k", "mew": 0.8, "ls": "", "zorder": 5}
+
+
+def _stop_handle() -> Any:
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], color="w", label="safety stop (the run's last EE position)", **_STOP_MARKER)
 
 
 def _trace_style(upd: str) -> dict[str, Any]:
@@ -409,6 +422,8 @@ def _figure5(cr_rows, runs_dir: Path, rates, curve_name: str):
         seconds = max(seconds, float(t[-1]))
         c = _COLOURS.get(upd, "grey")
         ax_path.plot(x[:, 0], x[:, 1], color=c, lw=1, label=upd.upper())
+        if sel[0].get("safety_stop") and len(log["x"]):
+            ax_path.plot(*log["x"][-1, :2], color=c, **_STOP_MARKER)
         inside = np.linalg.norm(x - goal, axis=1) < NEAR_EDS
         for ax in (ax_mod, ax_ang):
             _shade(ax, t, inside, color=c, alpha=0.15)
@@ -447,8 +462,9 @@ def _figure5(cr_rows, runs_dir: Path, rates, curve_name: str):
     ax_tw.set_xlabel("distance to the goal [mm]")
     ax_tw.set_ylabel("time within [s per run]")
     _title(ax_tw, f"(f) time within 5, 10, 20 mm of the goal, mean per run\n(runs: {', '.join(n_runs)})")
-    handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters),
+    handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters, cr_rows),
                Line2D([], [], color="k", marker="+", ms=10, ls="", label="goal (the EDS)"),
+               *([_stop_handle()] if any(r.get("safety_stop") for r in cr_rows) else []),
                *(Patch(color=_COLOURS.get(upd, "grey"), alpha=0.15, label=f"{upd.upper()}: EE within "
                        f"{NEAR_EDS * 100:.0f} cm of the goal") for upd in updaters)]  # fmt: skip
     fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False)
@@ -472,6 +488,8 @@ def _figure6(tf_rows, runs_dir: Path, curve_name: str):
         first = load_log(runs_dir / f"{sel[0]['run_id']}.npz")
         c = _COLOURS.get(upd, "grey")
         ax_p.plot(first["x"][:, 1], first["x"][:, 2], color=c, lw=0.8, label=upd.upper())
+        if sel[0].get("safety_stop") and len(first["x"]):
+            ax_p.plot(*first["x"][-1, 1:], color=c, **_STOP_MARKER)
         forces[upd.upper()] = np.array([r["force_N"] for r in sel], dtype=float)
         holds[upd.upper()] = np.array([r["holding_force_N"] for r in sel], dtype=float)
         errors[upd.upper()] = np.array([r["error_cm"] for r in sel], dtype=float)
@@ -512,7 +530,8 @@ def _figure6(tf_rows, runs_dir: Path, curve_name: str):
         ax.set_xlabel("t [s]")
     _boxes(ax_lb, lags, "(h) phase lag behind the EE, mean per run\n(> 0: the phase trails the EE)", "s*(x) - s [mm]")
     ax_lb.axhline(0.0, color="0.6", lw=0.8, zorder=1)
-    handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters)]
+    handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters, tf_rows),
+               *([_stop_handle()] if any(r.get("safety_stop") for r in tf_rows) else [])]  # fmt: skip
     fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False)
     return fig
 
@@ -555,20 +574,27 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
     if tf:
         length = library.make_curve(settings["curves"]["target_following"]).length if settings.get("curves") else None
         lines += [f"## Target following (Table I analogue), {kind} operators", "",
-                  "| updater | runs | ‖e‖ [cm] | paper ‖e‖ | DSJ(s) eq. 21 | paper DSJ(s) | DSJ(ẍ) eq. 21 | paper DSJ(ẍ) | "
-                  "DSJ(s) jerk | DSJ(ẍ) jerk | ‖F‖ [N] | holding [N] | phase lag [mm] |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+                  "| updater | runs | ‖e‖ [cm] | paper ‖e‖ | DSJ(s) eq. 21, s in m | paper DSJ(s) | DSJ(ẍ) eq. 21, x in m | "
+                  "DSJ(ẍ), x in mm | paper DSJ(ẍ) | DSJ(s) jerk | DSJ(ẍ) jerk | ‖F‖ [N] | holding [N] | "
+                  "vibration in the bends [(m/s²)²] | phase lag [mm] |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for upd, e in tf.items():
-            lines.append(f"| {upd.upper()} | {e['n_runs']} | {_fmt(e['error_cm'], '.2f')} | {_paper(upd, 'error_cm')} | "
-                         f"{_fmt(e['dsj_s'])} | {_paper(upd, 'dsj_s')} | {_fmt(e['dsj_x'])} | {_paper(upd, 'dsj_x')} | "
-                         f"{_fmt(e['dsj_s_jerk'])} | {_fmt(e['dsj_x_jerk'])} | {_fmt(e['force_N'], '.2f')} | "
-                         f"{_fmt(e['holding_force_N'], '.2f')} | {_fmt(e['phase_lag_mm'], '.2f')} |")  # fmt: skip
+            lines.append(f"| {upd.upper()} | {e['n_runs']}{_stopped(e)} | {_fmt(e['error_cm'], '.2f')} | "
+                         f"{_paper(upd, 'error_cm')} | {_fmt(e['dsj_s'])} | {_paper(upd, 'dsj_s')} | {_fmt(e['dsj_x'])} | "
+                         f"{_fmt(e['dsj_x_mm'])} | {_paper(upd, 'dsj_x')} | {_fmt(e['dsj_s_jerk'])} | "
+                         f"{_fmt(e['dsj_x_jerk'])} | {_fmt(e['force_N'], '.2f')} | {_fmt(e['holding_force_N'], '.2f')} | "
+                         f"{_fmt(e['vibration_bends'])} | {_fmt(e['phase_lag_mm'], '.2f')} |")  # fmt: skip
         lines += ["", "‖e‖ and the holding force pool all samples (mean ± std); the other columns are mean ± std over "
                   "runs. DSJ eq. 21: as printed, τ Σ s̈² and τ Σ ‖ẍ‖² (second derivatives, no Δt) at the 1 kHz log "
                   f"rate, τ = T⁵/L², T the run length, L = {length:.3f} m; x smoothed first (moving average, w = 20). "
+                  "The paper does not give its units; DSJ(ẍ) with x in mm (10⁶ times the value in m) is the "
+                  "hypothesis its magnitudes support, and DSJ(s) with s in m (docs/design.md §7.4 has the "
+                  "measurement). "
                   "DSJ jerk: the same with third derivatives (squared jerk). summary.json and results.csv also "
-                  "have both as rate-independent integrals. Phase lag: mean of s*(x) - s, the exact nearest point "
-                  "minus the updater's phase." if length else "", ""]  # fmt: skip
+                  "have both as rate-independent integrals. Vibration: the mean power of the true EE acceleration "
+                  "in 15-100 Hz while the target is in the curve's bends (its most curved quarter; docs/design.md §6). "
+                  "Phase lag: mean of s*(x) - s, the exact nearest point minus the updater's phase. Runs stopped by "
+                  "the Panda's safety limits count in the statistics up to the stop." if length else "", ""]  # fmt: skip
     cr = summary["center_reaching"]
     if cr:
         lines += [f"## Center reaching (Fig. 5d-e analogue), {kind} operators", "",
@@ -581,8 +607,7 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
                 a = e[key]
                 cells.append(f"{a['median']:.2f} [{a['q1']:.2f}, {a['q3']:.2f}], {a['p95']:.1f}")
             tw = e["time_within_s"]
-            fail = f" ({e['n_failed']} ended by a failure)" if e["n_failed"] else ""
-            lines.append(f"| {upd.upper()} | {e['n_runs']}{fail} | " + " | ".join(cells)
+            lines.append(f"| {upd.upper()} | {e['n_runs']}{_stopped(e)} | " + " | ".join(cells)
                          + f" | {tw['5mm']:.2f} / {tw['10mm']:.2f} / {tw['20mm']:.2f} | {e['reach_rate']:.2f} of "
                          f"{e['reaches']} |")  # fmt: skip
         lines += ["", "Forces low-passed (zero-phase Butterworth, 20 Hz) before differencing; direction rate "
@@ -599,14 +624,33 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
         lines += ["", f"Mean ± std over runs of the metrics of `{task}` (its Task.metrics).", ""]
     if not summary["findings"]:
         return lines + [""]
-    lines += [f"## What the paper reports, and whether it comes out here ({kind} operators)", ""]
+    lines += [f"## What the paper reports, and whether it comes out here ({kind} operators)", "",
+              "| finding | the paper | verdict | weakest link | effect | 95 % interval | runs |",
+              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for item in summary["findings"]:
-        verdict = "holds" if item["holds"] else "**does not hold**"
-        lines.append(f"- {item['claim']}: {verdict} — {item['measured']}.")
-    lines += ["", "The numbers beside each verdict are measurements; what changes them (the admittance form, the "
-              "LQT's x prediction, the measurement noise, the curves) is measured in BENCHMARKS.md, where each "
-              "modelling choice is reverted on its own."]
+        verdict = item["verdict"] if item["verdict"] == "holds" else f"**{item['verdict']}**"
+        cells = [_fmt3(item["effect"]), "–" if item["ci_low"] is None else f"[{item['ci_low']:.3g}, {item['ci_high']:.3g}]"]
+        lines.append(f"| {item['claim']} | {item['quote']} | {verdict} | {item['weakest_link']} | {cells[0]} | "
+                     f"{cells[1]} | {item['n_runs']} |")  # fmt: skip
+    lines += ["", "Each finding is one or more ratios of a statistic between two updaters (`baselines.experiments."
+              "findings`); the interval is a 95 % percentile bootstrap over runs (users, hands and seeds resampled as "
+              "units). A ratio *holds* when its whole interval is on the claim's side (below or above 1, or inside "
+              "the stated equivalence margin), *fails* when it is wholly on the other side, and is *undecided* "
+              "otherwise; a finding shows its weakest ratio. One seed's sweep is one sample of users: a verdict "
+              "worth quoting pools ten or more (`vf-atlas --seeds`)."]
     return lines + [""]
+
+
+def _stopped(entry: dict[str, Any]) -> str:
+    """" (2 safety stops, 1 other failure)" for a table's runs cell ("" without either)."""
+    stops, other = entry.get("n_safety_stops", 0), entry["n_failed"] - entry.get("n_safety_stops", 0)
+    parts = ([f"{stops} safety stop{'s' * (stops != 1)}"] if stops else []) + (
+        [f"{other} other failure{'s' * (other != 1)}"] if other else [])  # fmt: skip
+    return f" ({', '.join(parts)})" if parts else ""
+
+
+def _fmt3(value: float | None) -> str:
+    return "–" if value is None else f"{value:.3g}"
 
 
 def _settings_lines(settings: dict[str, Any]) -> list[str]:
@@ -707,7 +751,10 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
     for k in kinds:
         lines += _sections(summaries[k], by_kind[k], k)
     failures = [r for r in rows if r.get("failure")]
-    lines += [f"Runs with a failure (physics or workspace): {len(failures)} of {len(rows)}."]
+    stops = [r for r in failures if r.get("safety_stop")]
+    lines += [f"Runs ended by a safety stop (the robot crossed one of the Panda's limits; a result, kept up to the "
+              f"stop): {len(stops)} of {len(rows)}; by another failure (physics or workspace): "
+              f"{len(failures) - len(stops)}."]  # fmt: skip
     lines += [f"- {r['run_id']}: {r['failure']}" for r in failures]
     if figure_names:
         lines += ["", "## Figures", ""] + [f"![{title}]({name})\n" for title, name in figure_names]

@@ -95,7 +95,8 @@ def report_settings(settings: dict[str, str], tasks: Sequence[str] = PAPER_TASKS
     noise = settings.get("sensor_noise", "on")
     task_xp = {t: make_updater("lqt", **make_task(t).lqt_options).config.x_prediction for t in tasks}
     return {
-        "reference": settings.get("reference", "relative"),
+        "reference": settings.get("reference", SETTINGS["reference"][0]),
+        "safety": settings.get("safety", SETTINGS["safety"][0]),
         "lqt_x_prediction": {task: (task_xp[task] if xp == "task" else xp) for task in tasks},
         "sensor_noise": (SensorNoise() if noise == "on" else SensorNoise.off()).as_dict(),
         "curves": {task: task_curve(task, settings.get("curves", "demonstrated")) for task in tasks},
@@ -143,13 +144,14 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
         task = dataclasses.replace(task, goal=spec.reaching_goal)
     env = gym.make(env_id(spec.task), task=task, updater=spec.updater, updater_kwargs=updater_kwargs or None,
                    operator_profile=profile.arm, record=True, sensor_noise=spec.sensor_noise == "on",
-                   reference=spec.reference, curve=task_curve(spec.task, spec.curves), max_episode_steps=10**9)  # fmt: skip
+                   reference=spec.reference, safety=spec.safety, curve=task_curve(spec.task, spec.curves),
+                   max_episode_steps=10**9)  # fmt: skip
     try:
         operator = _make_operator(spec, env, profile)
         base = env.unwrapped
         steps = int(round(spec.duration / base.agent_dt))
         obs, _ = env.reset(seed=spec.seed)
-        failure, iterations = "", []
+        failure, stop, iterations = "", {}, []
         for _ in range(steps):
             action, _ = operator.predict(obs, deterministic=True)
             obs, _, terminated, _, info = env.step(action)
@@ -157,18 +159,21 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
                 iterations.append(info["diagnostics"]["iterations"])
             if terminated:
                 failure = info.get("failure", "terminated")
+                stop = info.get("safety_stop", {})
                 break
         record = base.recording()
     finally:
         env.close()
     row = {
         "run_id": spec.run_id,
-        **{k: getattr(spec, k) for k in ("task", "updater", "operator", "reference", "curves", "lqt_x_prediction",
+        **{k: getattr(spec, k) for k in ("task", "updater", "operator", "reference", "safety", "curves", "lqt_x_prediction",
                                          "sensor_noise", "reaching_goal", "lqt_dt", "lqt_weights", "user", "hand",
                                          "repetition", "seed", "duration", "policy", "policy_digest")},  # fmt: skip
         "expertise": user.expertise,
         "hand_side": profile.hand,
         "failure": failure,
+        "safety_stop": stop.get("limit", ""),  # the limit a safety stop crossed ("": none; vf_envs.sim.safety)
+        "safety_stop_s": stop.get("time", math.nan),
         "simulated_s": float(base.sim.time),
         "wall_s": time.perf_counter() - t0,
         "mean_iterations": float(np.mean(iterations)) if iterations else math.nan,
@@ -202,7 +207,7 @@ def load_log(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
 
 #: Fields every row has (the rest are the task's metrics and the settings).
 ROW_KEYS = ("run_id", "task", "updater", "operator", "user", "hand", "repetition", "seed", "duration", "failure",
-            "simulated_s", "checksum")  # fmt: skip
+            "safety_stop", "simulated_s", "checksum")  # fmt: skip
 
 
 def _checksum(log_bytes: bytes, row: dict[str, Any]) -> str:

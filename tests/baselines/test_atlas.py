@@ -21,7 +21,7 @@ def test_an_axis_is_parsed_and_checked():
 
 
 @pytest.mark.parametrize("text, match", [("reference", "name=value1"), ("bogus=1", "unknown axis 'bogus'; axes: "),
-                                         ("reference=relative,foo", "unknown value.*'foo'.*allowed: relative, static"),
+                                         ("reference=relative,foo", "unknown value.*'foo'.*allowed: static, relative"),
                                          ("reference=", "at least one value"),
                                          ("curve=exact,exact", "repeats")])  # fmt: skip
 def test_bad_axes_name_what_is_allowed(text, match):
@@ -105,8 +105,9 @@ def test_reach_rates_pool_reaches_over_runs():
 def test_same_seed_same_interval():
     rows = _rows({"a": [1.0, 1.3, 0.8, 1.1, 0.9], "b": [2.0, 2.5, 1.7, 2.2]})
     assert evaluate(LESS, rows, ".", seed=3) == evaluate(LESS, rows, ".", seed=3)
-    assert [f.name for f in FINDINGS] == ["dsj_s", "dsj_x", "eds_angle_spread", "eds_abs_similar", "error_vs_gc",
-                                          "lqt_reaches_more"]  # fmt: skip
+    assert [f.name for f in FINDINGS] == ["dsj_s", "dsj_x", "dsj_x_order", "eds_angle_spread", "eds_abs_similar",
+                                          "error_vs_gc", "lqt_reaches_more", "gc_more_force", "holding_below_gc",
+                                          "vm_vibration"]  # fmt: skip
 
 
 # ------------------------------------------------------------------ plan

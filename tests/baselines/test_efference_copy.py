@@ -32,7 +32,7 @@ WITH = HumanObservationConfig(efference_copy=True)
 
 
 def _env_observation() -> np.ndarray:
-    env = gym.make("vf_envs/TargetFollowing-v0")
+    env = gym.make("vf_envs/TargetFollowing-v1")
     obs, _ = env.reset(seed=3)
     return obs
 
@@ -65,7 +65,7 @@ def test_a_user_profile_keeps_the_efference_copy_and_bad_values_are_refused():
 
 
 def test_the_training_wrapper_shows_the_policy_the_action_it_took():
-    env = HumanTrainingWrapper(gym.make("vf_envs/TargetFollowing-v0"), TF, WITH, seed=0)
+    env = HumanTrainingWrapper(gym.make("vf_envs/TargetFollowing-v1"), TF, WITH, seed=0)
     assert env.observation_space.shape == (OBS_DIM + EFFERENCE_DIM,)
     obs, _ = env.reset(seed=0)
     np.testing.assert_array_equal(obs[-EFFERENCE_DIM:], 0.0)
@@ -112,7 +112,7 @@ def test_the_shipped_target_following_operator_sees_its_own_last_action():
     operator = PPOOperator(shipped_policy_dir(TF), seed=0)
     assert operator.meta["observation"]["efference_copy"] and operator.meta["policy"]["obs_dim"] == 18
     seen = _inputs_seen(operator)
-    env = gym.make("vf_envs/TargetFollowing-v0")
+    env = gym.make("vf_envs/TargetFollowing-v1")
     obs, _ = env.reset(seed=0)
     actions = []
     for _ in range(6):
@@ -129,7 +129,7 @@ def test_the_shipped_target_following_operator_sees_its_own_last_action():
 
 def test_zero_weights_on_the_copy_act_as_the_policy_without_it(tmp_path):
     operator, shipped = PPOOperator(_padded_policy(tmp_path), seed=0), PPOOperator(shipped_policy_dir(CR), seed=0)
-    env = gym.make("vf_envs/CenterReaching-v0")
+    env = gym.make("vf_envs/CenterReaching-v1")
     obs, _ = env.reset(seed=0)
     for _ in range(5):
         action, _ = operator.predict(obs)

@@ -103,8 +103,9 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
         _strict(row_file.read_text())
     assert summary["protocol"] == "quick" and summary["seed"] == 0
     assert summary["settings"] == {
-        "reference": "relative",
-        "lqt_x_prediction": {"target_following": "constant_velocity", "center_reaching": "hold"},
+        "reference": "static",
+        "safety": "panda",
+        "lqt_x_prediction": {"target_following": "hold", "center_reaching": "hold"},
         "sensor_noise": {"force": 0.05, "joint_resolution": 2 * np.pi / 2**19, "velocity_cutoff": 100.0},
         "curves": {"target_following": "demonstrated_monitor_path", "center_reaching": "demonstrated_arc"},
         "reaching_goal": "equidistant",
@@ -114,7 +115,10 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
     assert set(summary["target_following"]) == {"gn", "lqt", "vm", "gc"}
     dsj = {f"dsj_{n}{v}{f}" for n in "sx" for v in ("", "_jerk") for f in ("", "_integral")}
     for upd, entry in summary["target_following"].items():
-        assert set(entry) == {"error_cm", "force_N", "holding_force_N", "phase_lag_mm", "n_runs", "n_failed"} | dsj
+        assert set(entry) == {"error_cm", "force_N", "holding_force_N", "phase_lag_mm", "n_runs", "n_failed",
+                              "n_safety_stops", "safety_stops", "dsj_x_mm", "vibration_bends", "vibration_straights",
+                              "vibration_bend_ratio"} | dsj  # fmt: skip
+        assert entry["dsj_x_mm"]["mean"] == pytest.approx(1e6 * entry["dsj_x"]["mean"], rel=1e-12)
         assert entry["n_runs"] == 1
         for key in ("error_cm", "dsj_x", "dsj_x_jerk", "force_N", "holding_force_N"):
             assert set(entry[key]) == {"mean", "std"} and np.isfinite(entry[key]["mean"])
@@ -124,13 +128,16 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
     for entry in summary["center_reaching"].values():
         assert set(entry) == {"force_rate_abs", "force_rate_angle", "force_rate_abs_near_eds",
                               "force_rate_angle_near_eds", "time_within_s", "reach_rate", "reaches",
-                              "phase_spread_near_centre_mm", "n_runs", "n_failed"}  # fmt: skip
+                              "phase_spread_near_centre_mm", "n_runs", "n_failed", "n_safety_stops",
+                              "safety_stops"}  # fmt: skip
         for key in ("force_rate_abs", "force_rate_angle", "force_rate_abs_near_eds", "force_rate_angle_near_eds"):
             assert set(entry[key]) == {"median", "q1", "q3", "p95"}
         assert set(entry["time_within_s"]) == {"5mm", "10mm", "20mm"}
     assert {f["claim"] for f in summary["findings"]} >= {"DSJ(s), eq. 21 as printed: LQT < VM < GN"}
+    for f in summary["findings"]:  # one run per updater: no interval, so nothing is decided
+        assert f["verdict"] == "undecided" and f["ci_low"] is None and f["quote"].startswith('"')
     report = (out / "report.md").read_text()
-    assert "Table I" in report and "Commit:" in report and "holds" in report
+    assert "Table I" in report and "Commit:" in report and "undecided" in report
     pd = pytest.importorskip("pandas")
     assert len(pd.read_csv(out / "results.csv")) == 6
 
@@ -150,20 +157,21 @@ def test_bad_arguments_exit_nonzero_with_one_line(args, tmp_path):
 
 def test_run_spec_ids_are_unique_and_safe():
     spec = RunSpec("target_following", "lqt", 3, "non_dominant", 1, 123, 50.0)
-    assert spec.run_id == "target_following-lqt-scripted-u03-non_dominant-r1-s123-50s"
+    assert spec.run_id == "target_following-lqt-scripted-u03-non_dominant-r1-s123-50s-v1"
     assert "/" not in spec.run_id
 
 
 def test_run_ids_name_every_setting_that_is_not_the_default():
     base = dict(task="target_following", user=0, hand="dominant", repetition=0, seed=1, duration=50.0)
-    lqt = RunSpec(updater="lqt", reference="static", lqt_x_prediction="hold", sensor_noise="off", curves="exact", **base)
-    assert lqt.run_id.endswith("-50s-static-exact-hold-off")
+    lqt = RunSpec(updater="lqt", reference="relative", safety="off", lqt_x_prediction="hold", sensor_noise="off",
+                  curves="exact", **base)  # fmt: skip
+    assert lqt.run_id.endswith("-50s-v1-relative-off-exact-hold-off")
     # The x prediction is the LQT's only: a GN run with it shares the default run's id (and its result).
     gn = RunSpec(updater="gn", lqt_x_prediction="hold", lqt_dt="0.001", **base)
     assert gn.run_id == RunSpec(updater="gn", **base).run_id
     assert gn.canonical() == RunSpec(updater="gn", **base)  # and its row records the defaults, as its id does
     assert lqt.canonical() is lqt
-    with pytest.raises(ValueError, match="reference must be one of relative, static"):
+    with pytest.raises(ValueError, match="reference must be one of static, relative"):
         RunSpec(updater="gn", reference="moving", **base)
 
 

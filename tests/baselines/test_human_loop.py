@@ -262,13 +262,13 @@ def test_human_loop_refuses_bad_values(bad):
 @pytest.mark.parametrize("updater", ["gn", "lqt"])  # a compiled kernel, and the LQT's Python update
 def test_set_operator_profile_gives_the_same_episode_as_an_env_made_with_that_arm(updater):
     arm = sample_population(3)[2].dominant.arm
-    a = gym.make("vf_envs/TargetFollowing-v0", updater=updater)
+    a = gym.make("vf_envs/TargetFollowing-v1", updater=updater)
     a.reset(seed=0)
     a.step(np.full(3, 0.2, dtype=np.float32))
     a.unwrapped.set_operator_profile(arm)
     with pytest.raises(VFError, match="reset"):
         a.step(np.zeros(3, dtype=np.float32))  # the episode with the old arm is over
-    b = gym.make("vf_envs/TargetFollowing-v0", updater=updater, operator_profile=arm)
+    b = gym.make("vf_envs/TargetFollowing-v1", updater=updater, operator_profile=arm)
     oa, _ = a.reset(seed=5)
     ob, _ = b.reset(seed=5)
     rng = np.random.default_rng(0)

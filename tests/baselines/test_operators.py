@@ -68,13 +68,13 @@ def _episode(env_id, operator, seconds, seed=0):
 
 def test_target_follower_tracks_the_target():
     prof = OperatorProfile.expert()
-    env, errors = _episode("vf_envs/TargetFollowing-v0", TargetFollowingOperator(prof, seed=1), 10.0)
+    env, errors = _episode("vf_envs/TargetFollowing-v1", TargetFollowingOperator(prof, seed=1), 10.0)
     assert errors[100:].mean() < 0.04  # a few centimetres, as the paper's users
 
 
 def test_center_reacher_visits_the_centre():
     prof = OperatorProfile.expert()
-    env, _ = _episode("vf_envs/CenterReaching-v0", CenterReachingOperator(prof, seed=1), 8.0)
+    env, _ = _episode("vf_envs/CenterReaching-v1", CenterReachingOperator(prof, seed=1), 8.0)
     rec = env.unwrapped.recording()
     d = np.linalg.norm(rec["x"] - env.unwrapped.target, axis=1)
     assert d[0] > 0.09  # starts on the arc, 10 cm from the centre

@@ -82,7 +82,7 @@ def test_static_form_ignores_the_reference_rates():
 def test_moving_is_the_former_name_of_the_relative_form():
     with pytest.warns(DeprecationWarning, match="now called 'relative'"):
         assert AdmittanceConfig(reference="moving").reference == "relative"
-    assert AdmittanceConfig().reference == "relative"
+    assert AdmittanceConfig().reference == "static"  # eq. 17 as printed, the default since the envs' v1
 
 
 def test_relative_form_follows_a_moving_reference_without_force():

@@ -33,7 +33,7 @@ import numpy as np
 import vf_envs  # noqa: F401
 from vf_envs._io import atomic_write
 from vf_envs.phase import builtin_updaters
-from vf_envs.registration import ENV_IDS
+from vf_envs.registration import ENV_IDS, LEGACY_ENV_IDS
 
 #: Agent steps per rollout (20 ms each: 5 s).
 STEPS = 250
@@ -67,11 +67,11 @@ def actions(seed: int, steps: int = STEPS) -> np.ndarray:
 
 
 def cases() -> list[tuple[str, str]]:
-    """(env id, updater) pairs: every registered env and every updater of the package, GC included.
+    """(env id, updater) pairs: every registered env, ``-v0`` included, and every updater of the package, GC included.
 
     Updaters registered by other test modules (defined in ``tests``) have no reference.
     """
-    return [(env_id, upd) for env_id in ENV_IDS for upd in builtin_updaters()]
+    return [(env_id, upd) for env_id in ENV_IDS + LEGACY_ENV_IDS for upd in builtin_updaters()]
 
 
 def rollout(env_id: str, updater: str, seed: int = 0, perturbation: int | None = None,

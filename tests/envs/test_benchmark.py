@@ -19,7 +19,7 @@ class _Recorder:
 
 
 def test_each_episode_starts_with_episode_start_true():
-    env = gym.make("vf_envs/TargetFollowing-v0", max_episode_steps=4)  # a TimeLimit ends each episode
+    env = gym.make("vf_envs/TargetFollowing-v1", max_episode_steps=4)  # a TimeLimit ends each episode
     operator = _Recorder()
     rtf = real_time_factor(env, 10, operator=operator)
     assert rtf > 0

@@ -28,7 +28,7 @@ from vf_envs import VFError
 from vf_envs.curves import Curve, library, load_demonstration
 from vf_envs.curves.library import resolve_curve
 
-REACHING, FOLLOWING = "vf_envs/CenterReaching-v0", "vf_envs/TargetFollowing-v0"
+REACHING, FOLLOWING = "vf_envs/CenterReaching-v1", "vf_envs/TargetFollowing-v1"
 SPACING = 0.005
 
 

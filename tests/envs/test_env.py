@@ -72,7 +72,7 @@ def test_same_seed_gives_bit_identical_rollouts(env_id):
 
 @pytest.mark.parametrize("updater", UPDATERS)
 def test_pickle_round_trip_continues_identically(updater):
-    env = gym.make("vf_envs/TargetFollowing-v0", updater=updater, sensor_noise={"force": 0.1}, record=True)
+    env = gym.make("vf_envs/TargetFollowing-v1", updater=updater, sensor_noise={"force": 0.1}, record=True)
     env.reset(seed=3)
     rng = np.random.default_rng(0)
     for _ in range(20):
@@ -107,7 +107,7 @@ def test_observations_in_space_float32_and_not_aliased(env_id, observe_phase):
 
 
 def test_info_keys():
-    env = gym.make("vf_envs/TargetFollowing-v0", updater="lqt")
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="lqt")
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(3))
     for key in ("tracking_error", "force", "phase", "reward_tracking", "reward_effort", "reward_force_rate",
@@ -117,13 +117,13 @@ def test_info_keys():
     assert reward == pytest.approx(info["reward_tracking"] + info["reward_effort"] + info["reward_force_rate"])
     assert set(info["diagnostics"]) == {"iterations", "residual", "converged"}
     assert "diagnostics" not in env.reset(seed=1)[1]  # nothing left over from the last episode
-    gc = gym.make("vf_envs/TargetFollowing-v0", updater="gc")
+    gc = gym.make("vf_envs/TargetFollowing-v1", updater="gc")
     gc.reset(seed=0)
     assert "phase" not in gc.step(np.zeros(3))[4]
 
 
 def test_recording_has_every_physics_tick():
-    env = gym.make("vf_envs/CenterReaching-v0", updater="gn", record=True)
+    env = gym.make("vf_envs/CenterReaching-v1", updater="gn", record=True)
     env.reset(seed=0)
     for _ in range(5):
         env.step(np.array([0.5, 0.0, 0.0]))
@@ -139,7 +139,7 @@ def test_recording_has_every_physics_tick():
 @pytest.mark.parametrize("vector", ["sync", "async"])
 def test_vector_env_rollouts(vector):
     # "module:id" makes a spawned worker import vf_envs (which registers the ids) first.
-    fns = [lambda: gym.make("vf_envs:vf_envs/TargetFollowing-v0", updater="gn") for _ in range(2)]
+    fns = [lambda: gym.make("vf_envs:vf_envs/TargetFollowing-v1", updater="gn") for _ in range(2)]
     if vector == "sync":
         envs = gym.vector.SyncVectorEnv(fns)
     else:
@@ -156,7 +156,7 @@ def test_vector_env_rollouts(vector):
 
 @pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])
 def test_render_arrays(mode, gl):
-    env = gym.make("vf_envs/TargetFollowing-v0", updater="lqt", render_mode=mode, width=160, height=120)
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="lqt", render_mode=mode, width=160, height=120)
     env.reset(seed=0)
     env.step(np.zeros(3))
     img = env.render()
@@ -175,7 +175,7 @@ def test_record_video_writes_a_readable_mp4(tmp_path, gl):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    env = gym.make("vf_envs/TargetFollowing-v0", updater="gc", render_mode="rgb_array", width=160, height=120)
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="gc", render_mode="rgb_array", width=160, height=120)
     env = RecordVideo(env, str(tmp_path / "video"), episode_trigger=lambda _: True, disable_logger=True)
     env.reset(seed=0)
     for _ in range(25):
@@ -246,7 +246,7 @@ def test_bad_constructor_arguments(kwargs, match):
 
 
 def test_bad_actions():
-    env = gym.make("vf_envs/TargetFollowing-v0", updater="gn")
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="gn")
     env.reset(seed=0)
     for bad in ([np.nan, 0, 0], np.zeros(2), np.zeros((3, 1)), "left"):
         with pytest.raises(VFError):

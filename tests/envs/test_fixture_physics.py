@@ -24,8 +24,8 @@ def line():
 
 
 def _env(line, updater, reference, **kwargs):
-    env = gym.make("vf_envs/TargetFollowing-v0", updater=updater, curve=line, action_mode="force", sensor_noise=False,
-                   reference=reference, max_force=MAX_FORCE, **kwargs)  # fmt: skip
+    env = gym.make("vf_envs/TargetFollowing-v1", updater=updater, curve=line, action_mode="force", sensor_noise=False,
+                   reference=reference, max_force=MAX_FORCE, safety="off", **kwargs)  # the physics, not its stops  # fmt: skip
     env.reset(seed=0)
     return env
 
@@ -56,7 +56,8 @@ def test_static_form_a_tangential_push_reaches_the_admittance_terminal_speed(lin
 
     GN projects exactly on a line (d = 0: v = F/b); the VM's phase and the LQT's (x predicted) lead by a little.
     """
-    env = _env(line, updater, "static")
+    env = _env(line, updater, "static", **({"updater_kwargs": {"x_prediction": "constant_velocity"}} if updater == "lqt"
+                                           else {}))  # fmt: skip
     obs = _push(env, [0.0, 2.0, 0.0], 60)  # 1.2 s, the admittance's time constant m/b is 0.1 s
     u = env.unwrapped
     lead = u._phase.s - line.closest(u.sim.ee_position()).s

@@ -9,7 +9,7 @@ import vf_envs  # noqa: F401 - registers the ids
 from vf_envs import VFError
 from vf_envs.envs.observation import OBS
 
-IDS = ("vf_envs/CenterReaching-v0", "vf_envs/TargetFollowing-v0")
+IDS = ("vf_envs/CenterReaching-v1", "vf_envs/TargetFollowing-v1")
 
 
 def _pair(env_id, **kwargs):

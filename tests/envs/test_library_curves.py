@@ -18,7 +18,7 @@ from vf_envs.curves import library
 from vf_envs.envs.tasks import CenterReachingTask
 from vf_envs.envs.vf_env import CLOSED_GAP
 
-IDS = {"center_reaching": "vf_envs/CenterReaching-v0", "target_following": "vf_envs/TargetFollowing-v0"}
+IDS = {"center_reaching": "vf_envs/CenterReaching-v1", "target_following": "vf_envs/TargetFollowing-v1"}
 CLOSED = {"circle", "ellipse", "figure_eight"}
 NO_CENTRE = {"corner_path"}  # straight pieces and corners: its equidistant point is metres away
 

@@ -64,7 +64,7 @@ def registered():
 
 
 def test_register_task_makes_an_env_id_with_the_tasks_step_limit(registered):
-    assert registered == "vf_envs/HoldTheMiddle-v0" == vf_envs.env_id("hold_the_middle")
+    assert registered == "vf_envs/HoldTheMiddle-v1" == vf_envs.env_id("hold_the_middle")
     assert vf_envs.TASK_ENV_IDS["hold_the_middle"] == registered
     assert gym.spec(registered).max_episode_steps == 100  # 2 s at 20 ms
     assert vf_envs.register_task(HoldTheMiddleTask) == registered  # idempotent

@@ -56,7 +56,7 @@ def test_rollout_matches_the_reference(env_id, updater):
     [{"admittance": {"damping": 15.15}}, {"admittance": {"stiffness": 202.0}}, {"operator_profile": {"stiffness": 303.0}}],
     ids=["fixture-damping", "fixture-stiffness", "hand-stiffness"],
 )
-@pytest.mark.parametrize(("env_id", "updater"), [("vf_envs/CenterReaching-v0", "gn"), ("vf_envs/TargetFollowing-v0", "lqt")])
+@pytest.mark.parametrize(("env_id", "updater"), [("vf_envs/CenterReaching-v1", "gn"), ("vf_envs/TargetFollowing-v1", "lqt")])
 def test_a_one_percent_change_of_a_term_leaves_the_tolerances(env_id, updater, change):
     """The tolerances see a change: one term of the fixture or the hand 1 % off moves a field beyond them, inside the
     predictable part (for the LQT in target following, its first 0.58 s)."""

@@ -34,7 +34,7 @@ def test_the_loop_modes_of_the_builtin_updaters():
 
 def test_an_unknown_propagation_is_asked_of_the_updater_between_updates():
     """Updates every 2 ms at a 1 ms control tick: every other tick the phase comes from the updater's propagate."""
-    env = gym.make("vf_envs/TargetFollowing-v0", updater="test_gn_holding", updater_dt=0.002, record=True)
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="test_gn_holding", updater_dt=0.002, record=True)
     env.reset(seed=0)
     HoldingGaussNewton.calls = 0
     for _ in range(5):
@@ -97,8 +97,8 @@ def test_the_compiled_loop_is_the_object_path(updater, form, action_mode, noise)
     with the measurement model and without; three agent steps (60 physics ticks, three LQT solves at 10 ms).
     """
     kwargs = {"updater": updater, "reference": form, "action_mode": action_mode, "sensor_noise": noise}
-    compiled = gym.make("vf_envs/CenterReaching-v0", record=True, **kwargs)
-    objects = gym.make("vf_envs/CenterReaching-v0", **kwargs)
+    compiled = gym.make("vf_envs/CenterReaching-v1", record=True, **kwargs)
+    objects = gym.make("vf_envs/CenterReaching-v1", **kwargs)
     compiled.reset(seed=3)
     objects.reset(seed=3)
     actions = [np.array([0.4, -0.2, 0.1]), np.array([-0.3, 0.5, 0.2]), np.array([0.1, 0.1, -0.6])]

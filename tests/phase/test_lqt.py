@@ -47,12 +47,13 @@ def test_holding_x_over_the_window_lags_by_the_windows_delay(monitor):
 
 def test_x_prediction_comes_from_the_preset_and_can_be_overridden():
     assert make_updater("lqt", preset="target_following").config.x_prediction == PRESETS["target_following"]["x_prediction"]
-    assert make_updater("lqt", preset="center_reaching").config.x_prediction == "hold"
+    for preset in ("target_following", "center_reaching"):  # Algorithm 1 as printed, in both
+        assert make_updater("lqt", preset=preset).config.x_prediction == "hold"
     assert make_updater("lqt", preset="center_reaching", x_prediction="constant_velocity").config.x_prediction == (
         "constant_velocity"
     )
     assert make_updater("lqt", preset=None, position_weight=1.0, velocity_weight=0.1, acceleration_weight=0.01,
-                        control_weight=1e-5).config.x_prediction == "constant_velocity"  # fmt: skip
+                        control_weight=1e-5).config.x_prediction == "hold"  # fmt: skip
     with pytest.raises(VFError, match="x_prediction must be one of 'hold', 'constant_velocity'"):
         make_updater("lqt", x_prediction="linear")
 

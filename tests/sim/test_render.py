@@ -159,7 +159,7 @@ PUSH, PUSH_STEPS = np.array([-0.6, 0.0, 0.0]), 25
 
 
 def _pushed(render_force=True, updater="lqt"):
-    env = gym.make(REACHING, updater=updater, render_force=render_force)
+    env = gym.make(REACHING, updater=updater, render_force=render_force, safety="off")  # a hard push: no reflex
     env.reset(seed=0)
     for _ in range(PUSH_STEPS):
         _, _, _, _, info = env.step(PUSH)

@@ -6,14 +6,16 @@ M, B, K diagonal; defaults m = 1.5 kg, b = 15 N s/m, k = 200 N/m (Sec.
 IV-A; the paper's "N m" for k is a typo): ω_n = √(k/m) ≈ 11.5 rad/s,
 ζ = b / (2√(km)) ≈ 0.43, static deflection F/k (5 cm for 10 N).
 
-The ``"relative"`` form puts the dynamics on the deviation from the moving
-reference, M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F, with μ̇, μ̈ from eq. 4:
-the paper's Sec. II-C ("given the generation of the reference trajectories
-outlined in (4)") and IV-C ("which affect the reference trajectories μ, μ̇,
-μ̈") need μ̇ and μ̈ to reach the robot, which eq. 17 as printed
-(``"static"``) does not let them. The price: along the curve the relative
-form resists nothing, and inside a bend, fed by a phase that follows the
-EE, it is not passive (docs/design.md §7.2). Both are discretised exactly
+Eq. 17 as printed (``"static"``) is the default: the paper writes it so,
+and chooses m and b "to achieve good tracking and low manipulator inertia",
+which the static form gives along the curve too. The ``"relative"`` form
+puts the dynamics on the deviation from the moving reference,
+M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F, with μ̇, μ̈ from eq. 4 (one reading
+of Sec. II-C, "given the generation of the reference trajectories outlined
+in (4)"). Along the curve it resists nothing, and inside a bend, fed by a
+phase that follows the EE, it is not passive: under GN a real Panda would
+stop within seconds of the first reach in center reaching (docs/design.md
+§7.2). Both are discretised exactly
 (zero-order hold of F and of the reference over one step, matrix exponential
 per axis), so the update is stable at any step and reproduces the continuous
 step response.
@@ -32,10 +34,12 @@ import scipy.linalg as sl
 from vf_envs._validation import choice, nonnegative_weights, positive_float
 from vf_envs.errors import VFError
 
-__all__ = ["ADMITTANCE_FORMS", "Admittance", "AdmittanceConfig", "admittance_form", "admittance_step"]
+__all__ = ["ADMITTANCE_FORMS", "DEFAULT_ADMITTANCE_FORM", "Admittance", "AdmittanceConfig", "admittance_form", "admittance_step"]
 
-#: Forms of the admittance: relative to the moving reference (default), or eq. 17 as printed.
-ADMITTANCE_FORMS = ("relative", "static")
+#: Forms of the admittance, the default first: eq. 17 as printed, or relative to the moving reference.
+ADMITTANCE_FORMS = ("static", "relative")
+#: The default form (the one place it is set; the envs' ``-v0`` used "relative").
+DEFAULT_ADMITTANCE_FORM = ADMITTANCE_FORMS[0]
 
 
 def admittance_form(value: Any) -> str:
@@ -54,15 +58,15 @@ class AdmittanceConfig:
         mass: m [kg], > 0.
         damping: b [N s/m], >= 0.
         stiffness: k [N/m], >= 0 (0: free admittance without a fixture).
-        reference: "relative" (M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F, the
-            default) or "static" (eq. 17 as printed). "moving", the former
+        reference: "static" (eq. 17 as printed, the default) or "relative"
+            (M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F). "moving", the former
             name of "relative", is accepted with a DeprecationWarning.
     """
 
     mass: float | tuple[float, float, float] = 1.5
     damping: float | tuple[float, float, float] = 15.0
     stiffness: float | tuple[float, float, float] = 200.0
-    reference: str = "relative"
+    reference: str = DEFAULT_ADMITTANCE_FORM
 
     def __post_init__(self) -> None:
         mass = nonnegative_weights("mass", self.mass)

@@ -35,21 +35,23 @@ from vf_envs.curves._kernels import eval_point
 from vf_envs.phase.gauss_newton import gauss_newton_step
 from vf_envs.sim.mjc import mj_jacBodyCom, mj_jacSite, mj_solveM, mj_step1, mj_step2
 from vf_envs.sim.robot import _ft_force
+from vf_envs.sim.safety import check_limits
 from vf_envs.sim.sensors import _measure
 
-__all__ = ["DONE", "KERNELS", "NEEDS_PROPAGATE", "NEEDS_UPDATE", "NON_FINITE", "PROPAGATIONS", "run_ticks"]
+__all__ = ["DONE", "KERNELS", "NEEDS_PROPAGATE", "NEEDS_UPDATE", "NON_FINITE", "PROPAGATIONS", "SAFETY_STOP", "run_ticks"]
 
 #: Compiled phase kernels: none (Python), Gauss-Newton (eq. 7), virtual mechanism (eq. 20), no phase ("gc").
 KERNELS = {"python": 0, "gn": 1, "vm": 2, "none": 3}
 #: Propagation between updates: s̈ held (the base class), jerk held (LQT, "exact" or "paper" B), in Python.
 PROPAGATIONS = {"acceleration": 0, "jerk_exact": 1, "jerk_paper": 2, "python": 3}
 #: Return status of :func:`run_ticks`.
-DONE, NEEDS_UPDATE, NEEDS_PROPAGATE, NON_FINITE = 0, 1, 2, 3
+DONE, NEEDS_UPDATE, NEEDS_PROPAGATE, NON_FINITE, SAFETY_STOP = 0, 1, 2, 3, 4
 
 # Slots of ``ints`` (int64).
 I_N_CONTROL, I_N_UPDATER, I_SINCE, I_KERNEL, I_PROPAGATION, I_GUIDES, I_RELATIVE, I_FILTER = range(8)
 I_ENCODERS, I_EE, I_HANDLE, I_HAND_MODE, I_EXTRA_MASS, I_FT_ADR, I_RECORD, I_DONE = range(8, 16)
-N_INTS = 16
+I_SAFETY, I_STEPS = range(16, 18)  # the safety monitor on; integration steps since the reset
+N_INTS = 18
 # Slots of ``reals`` (float64).
 R_CONTROL_DT, R_UPDATER_DT, R_ALPHA, R_LENGTH, R_TOL, R_ENC_RES, R_ENC_ALPHA, R_PHYSICS_DT = range(8)
 R_HAND_W, R_HAND_K, R_HAND_B, R_MAX_FORCE, R_MAX_RATE = range(8, 13)
@@ -123,7 +125,7 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
               jac, jminv, jac_com, extra_weight, truth, meas, enc_state, q_meas, qd_meas, force, ft_noise,
               ad, bd, mbk, adm, mu, rot_des, q_home, gains, tau_limit, tau,
               command, hand_state, hand_params, hand_previous, hand_noise, support, stats,
-              target, rec):  # pragma: no cover - compiled  # fmt: skip
+              target, rec, qacc, safety, safety_state, safety_out):  # pragma: no cover - compiled  # fmt: skip
     """Run ticks ``k .. n-1``; return (the tick it stopped at, status).
 
     ``resume``: tick ``k`` was stopped at with :data:`NEEDS_UPDATE` or
@@ -131,6 +133,11 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
     an update, phase[0:4]): continue it after its measurement. ``ints[I_DONE]``
     counts the completed ticks of the step. ``q_meas``, ``qd_meas``: the
     measured joint state the controller uses (the encoders' or the true one).
+    With ``ints[I_SAFETY]`` every tick first checks the state against the
+    limits ``safety`` (:func:`vf_envs.sim.safety.check_limits`; ``qacc`` the
+    simulator's accelerations, ``safety_state`` the last tick's accelerations
+    and the last control tick's torques) and returns :data:`SAFETY_STOP` at
+    the first one crossed, its report in ``safety_out``.
     Every array is updated in place.
     """
     n_control, n_updater = ints[I_N_CONTROL], ints[I_N_UPDATER]
@@ -139,6 +146,7 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
     nq = q_home.shape[0]
     buf = np.empty((3, 3))
     lever = np.empty(3)
+    spin = np.empty(3)
     jacp_addr, jacr_addr = jac.ctypes.data, jac[3:].ctypes.data
     while k < n:
         control = k % n_control == 0
@@ -153,6 +161,17 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
             for i in range(3):
                 truth[0, i] = site_x[i]
                 truth[1, i] = xd[i]
+            if ints[I_SAFETY] != 0:
+                for i in range(3):  # the EE's angular velocity
+                    spin[i] = 0.0
+                    for j in range(qvel.shape[0]):
+                        spin[i] += jac[3 + i, j] * qvel[j]
+                if check_limits(safety, ints[I_STEPS], qpos[:nq], qvel[:nq], qacc[:nq], safety_state[0], tau,
+                                safety_state[1], xd, spin, hand_state[3], jac[:3, :nq], reals[R_PHYSICS_DT],
+                                reals[R_CONTROL_DT], safety_out):  # fmt: skip
+                    return k, SAFETY_STOP
+                for j in range(nq):
+                    safety_state[0, j] = qacc[j]
             if ints[I_ENCODERS] != 0:
                 _measure(qpos[:nq], jac[:3, :nq], truth[0], reals[R_ENC_RES], reals[R_ENC_ALPHA], reals[R_PHYSICS_DT],
                          enc_state, meas[0], meas[1])  # fmt: skip
@@ -176,6 +195,8 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
                         return k, NON_FINITE
         resume = False
         if control:
+            for j in range(nq):  # the command of the last control tick, for the torque rate
+                safety_state[1, j] = tau[j]
             _ft_force(sensordata, ints[I_FT_ADR], ft_rot, handle_weight, force)
             row = k // n_control
             for i in range(3):
@@ -208,6 +229,7 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
         for j in range(nq):
             ctrl[j] = tau[j]
         mj_step2(m, d)
+        ints[I_STEPS] += 1
         if ints[I_RECORD] != 0:
             r = rec[k]
             for i in range(3):

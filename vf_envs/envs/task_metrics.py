@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from vf_envs.metrics import dimensionless_squared_jerk, force_rates, holding_force, rate_stats
+from vf_envs.metrics import acceleration_band_power, dimensionless_squared_jerk, force_rates, holding_force, rate_stats
 
-__all__ = ["DSJ_WINDOW", "NEAR_EDS", "NEAR_RADII_MM", "REACHED", "common_metrics", "following_metrics",
-           "reach_minima", "reaching_metrics"]  # fmt: skip
+__all__ = ["BEND_QUANTILE", "DSJ_WINDOW", "NEAR_EDS", "NEAR_RADII_MM", "REACHED", "VIBRATION_BAND", "bends",
+           "common_metrics", "following_metrics", "reach_minima", "reaching_metrics"]  # fmt: skip
 
 #: Radii of the center-reaching "time within" statistics [mm].
 NEAR_RADII_MM = (5, 10, 20)
@@ -24,6 +24,19 @@ REACHED = 0.01
 NEAR_EDS = 0.02
 #: DSJ(ẍ): moving average before differencing (paper IV-C: w = 20).
 DSJ_WINDOW = 20
+#: [Hz] The vibration band of the EE's acceleration (docs/design.md §6): above the hand's physiological tremor
+#: (8-12 Hz, Elble & Koller 1990, the band of the simulated hand's) and its voluntary motion, up to the 100 Hz
+#: low-pass that libfranka applies to a Panda's commanded torques by default (``kDefaultCutoffFrequency``).
+VIBRATION_BAND = (15.0, 100.0)
+#: "Regions with high curvature" (Sec. IV-C): where κ is in the curve's top quarter, by arc length.
+BEND_QUANTILE = 0.75
+
+
+def bends(curve: Any, s: np.ndarray) -> np.ndarray:
+    """Mask of the phases ``s`` [m] in the curve's bends: κ(s) at or above its :data:`BEND_QUANTILE` over arc length."""
+    grid = np.linspace(0.0, curve.length, max(int(curve.length / 0.001), 100))
+    threshold = float(np.quantile(curve.curvature(grid), BEND_QUANTILE))
+    return curve.curvature(np.asarray(s, dtype=np.float64)) >= threshold
 
 
 def common_metrics(log: dict[str, np.ndarray]) -> dict[str, float]:
@@ -64,7 +77,29 @@ def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict
     out["holding_force_N"] = float(hold.mean())
     out["holding_force_std_N"] = float(hold.std())
     out["phase_lag_mm"] = 1000 * float(np.mean(s_near - s[idx])) if has_phase else math.nan
+    out.update(vibration_metrics(log, curve, dt, idx))
     return out
+
+
+def vibration_metrics(log: dict[str, np.ndarray], curve: Any, dt: float, idx: np.ndarray) -> dict[str, float]:
+    """The EE's vibration (:data:`VIBRATION_BAND` power of the true ẍ) where the target is in a bend and elsewhere.
+
+    The true EE position (``x_true``; a log without it, a real robot's, gives its measured ``x``): what the hand
+    on the handle feels, which the encoders' quantisation would drown at these frequencies (docs/design.md §6).
+    The regions follow the target's place on the curve (:func:`bends`, the target's nearest point at the
+    samples ``idx``, held in between), the same for every updater and for GC. [(m/s²)²];
+    ``vibration_bend_ratio``: bends over straights.
+    """
+    x_true = log["x_true" if "x_true" in log else "x"].astype(np.float64)  # a robot's own log has the measured x only
+    if len(x_true) < 64:
+        return {"vibration_bends": math.nan, "vibration_straights": math.nan, "vibration_bend_ratio": math.nan}
+    power = acceleration_band_power(x_true, dt, VIBRATION_BAND)
+    s_target = np.array([curve.closest(log["target"][i].astype(np.float64)).s for i in idx])
+    inside = np.repeat(bends(curve, s_target), np.diff(np.r_[idx, len(x_true)]))
+    bend = float(power[inside].mean()) if inside.any() else math.nan
+    straight = float(power[~inside].mean()) if (~inside).any() else math.nan
+    return {"vibration_bends": bend, "vibration_straights": straight,
+            "vibration_bend_ratio": bend / straight if straight > 0 else math.nan}  # fmt: skip
 
 
 def reaching_metrics(log: dict[str, np.ndarray], dt: float, goal: np.ndarray) -> dict[str, float]:

@@ -6,7 +6,7 @@ duration (and so the registered step limit), the LQT weights it uses, the
 updaters the comparison runs on it, the metrics the runner computes from a
 run's log, and the scripted operator that performs it. Adding a task is one
 file: subclass :class:`Task` and pass it to :func:`vf_envs.register_task`,
-which registers ``vf_envs/<env_name>-v0`` with Gymnasium (docs/design.md §4).
+which registers ``vf_envs/<env_name>-v1`` with Gymnasium (docs/design.md §4).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ class Task(abc.ABC):
 
     #: Registry name (lower case), e.g. "center_reaching".
     name: ClassVar[str] = ""
-    #: The Gymnasium id is ``vf_envs/<env_name>-v0``.
+    #: The Gymnasium id is ``vf_envs/<env_name>-v1``.
     env_name: ClassVar[str] = ""
     #: Whether :meth:`target` depends on time (else it is computed once per episode).
     moving_target: ClassVar[bool] = True
@@ -279,7 +279,7 @@ def add_task(cls: type[Task]) -> type[Task]:
     if not cls.name or not cls.name.isidentifier() or cls.name != cls.name.lower():
         raise VFError(f"a task needs a lower-case identifier as its name, got {cls.name!r}")
     if not cls.env_name or not cls.env_name.isidentifier():
-        raise VFError(f"task {cls.name!r} needs an env_name (the id is vf_envs/<env_name>-v0), got {cls.env_name!r}")
+        raise VFError(f"task {cls.name!r} needs an env_name (the id is vf_envs/<env_name>-v1), got {cls.env_name!r}")
     from vf_envs.sim.panda import CAMERAS
 
     if cls.camera not in CAMERAS:

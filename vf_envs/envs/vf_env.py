@@ -7,6 +7,7 @@ phase and the torques is the :class:`~vf_envs.control.FixtureController`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Callable, Mapping
@@ -19,7 +20,7 @@ from gymnasium import spaces
 
 from vf_envs._validation import boolean, choice, nonnegative_float, positive_float, vector3
 from vf_envs.control import AdmittanceConfig, ArmImpedance, CartesianGains, FixtureController, HumanHand
-from vf_envs.control.admittance import admittance_form
+from vf_envs.control.admittance import DEFAULT_ADMITTANCE_FORM, admittance_form
 from vf_envs.control.hand import NOISE_CHANNELS
 from vf_envs.curves import Curve, library
 from vf_envs.envs import _ticks
@@ -34,6 +35,7 @@ from vf_envs.phase.virtual_mechanism import VirtualMechanismUpdater
 from vf_envs.sim.panda import panda_data
 from vf_envs.sim.render import CURVE_SPACING, Markers, SceneRenderer, cylinder_exit
 from vf_envs.sim.robot import PandaSim
+from vf_envs.sim.safety import SafetyLimits, SafetyStop, safety_limits, stop_from
 from vf_envs.sim.sensors import JointEncoders, SensorNoise, sensor_noise_config
 
 __all__ = ["RECORD_FIELDS", "VirtualFixtureEnv"]
@@ -174,10 +176,15 @@ class VirtualFixtureEnv(gym.Env):
     ## Episode End
 
     Truncation by the registered step limit (60 s reaching, 50 s
-    following). Termination with ``info["failure"]`` when the physics
-    diverges (non-finite state, joint speed > 3× the datasheet limit) or the
-    EE leaves the workspace (farther than ``workspace_radius`` from the
-    task origin); the observation is then the last valid one.
+    following). Termination with ``info["failure"]`` at a **safety stop**
+    (``safety="panda"``: the robot crossed one of the Panda's limits, as its
+    reflex would stop it; ``info["safety_stop"]`` names the limit, the joint,
+    the value, the threshold and the time, :mod:`vf_envs.sim.safety`; the
+    step's ticks end at the tick that crossed it), when the physics diverges
+    (non-finite state, joint speed > 3× the datasheet limit: a numerical
+    divergence, which ``safety="off"`` still detects) or the EE leaves the
+    workspace (farther than ``workspace_radius`` from the task origin); the
+    observation is then the last valid one.
 
     ## Arguments
 
@@ -200,13 +207,18 @@ class VirtualFixtureEnv(gym.Env):
     ``operator_profile`` (an ArmImpedance, a mapping of its fields, or an
     object with an ``arm`` attribute); ``admittance`` (AdmittanceConfig or
     mapping; defaults m = 1.5 kg, b = 15 N s/m, k = 200 N/m);
-    ``reference`` ("relative", the default: M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) +
-    K(μ̂ - μ) = F with μ̇, μ̈ of eq. 4; "static": eq. 17 as printed). The
-    relative form offers no resistance along the curve, and inside a bend
-    (the EE nearer the osculating centre than the curve) a phase that follows
-    the EE feeds back μ̇ faster than ẋ (eq. 10), so the tangential mass and
-    damping turn negative: with GN in center reaching most runs end in a
-    physics failure (docs/design.md §7.2);
+    ``reference`` ("static", the default: eq. 17 as printed; "relative":
+    M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F with μ̇, μ̈ of eq. 4; the
+    default of ``-v0``). The relative form offers no resistance along the
+    curve, and inside a bend (the EE nearer the osculating centre than the
+    curve) a phase that follows the EE feeds back μ̇ faster than ẋ (eq. 10),
+    so the tangential mass and damping turn negative: with GN in center
+    reaching every run ends in a safety stop within seconds
+    (docs/design.md §7.2); ``safety`` ("panda", the default: the Panda's
+    joint position and velocity, Cartesian velocity and collision limits,
+    :meth:`vf_envs.sim.safety.SafetyLimits.panda`; "off", the default of
+    ``-v0``; or a :class:`~vf_envs.sim.safety.SafetyLimits` or a mapping of
+    its fields, e.g. other collision thresholds);
     ``reference_cutoff`` (Hz; a first-order low-pass on the ṡ, s̈ that the
     "relative" form feeds into μ̇, μ̈; default 20 Hz, None for none. With the
     measurement noise, GN's and VM's finite-difference s̈ otherwise reach the
@@ -242,6 +254,10 @@ class VirtualFixtureEnv(gym.Env):
 
     ## Version History
 
+    * v1: eq. 17 as printed by default (``reference="static"``) and the
+      Panda's safety limits (``safety="panda"``): a run that crosses one ends
+      in a safety stop (docs/design.md §7.2). ``vf_envs/<Task>-v0`` stays
+      registered with ``reference="relative", safety="off"``.
     * v0: initial release. Since: the relative admittance form and the
       measurement model by default (``reference="static"`` and
       ``sensor_noise=False`` give the earlier behaviour); the
@@ -271,7 +287,7 @@ class VirtualFixtureEnv(gym.Env):
         max_force: float = 40.0,
         operator_profile: Any = None,
         admittance: AdmittanceConfig | Mapping[str, Any] | None = None,
-        reference: str = "relative",
+        reference: str = DEFAULT_ADMITTANCE_FORM,
         reference_cutoff: float | None = 20.0,
         gains: CartesianGains | None = None,
         sensor_noise: bool | SensorNoise | Mapping[str, float] = True,
@@ -289,6 +305,7 @@ class VirtualFixtureEnv(gym.Env):
         failure_penalty: float = 10.0,
         workspace_radius: float = 0.5,
         closed_curve: str = "refuse",
+        safety: str | SafetyLimits | Mapping[str, Any] = "panda",
     ) -> None:
         self.task = make_task(task)
         if not isinstance(updater, str) or updater not in available_updaters():
@@ -328,14 +345,7 @@ class VirtualFixtureEnv(gym.Env):
         # The operator's hand owns its arm, force limit and mode (env.arm, .max_force, .action_mode read them).
         self._hand = HumanHand(self._make_arm(operator_profile), self.physics_dt,
                                max_force=positive_float("max_force", max_force), mode=action_mode)  # fmt: skip
-        if admittance is not None and reference != "relative":
-            raise VFError("give the admittance form either as reference= or inside admittance=, not both")
-        if isinstance(admittance, Mapping):
-            admittance = AdmittanceConfig(**admittance)
-        elif admittance is None:
-            admittance = AdmittanceConfig(reference=admittance_form(reference))
-        elif not isinstance(admittance, AdmittanceConfig):
-            raise VFError(f"admittance must be an AdmittanceConfig or a mapping, got {type(admittance).__name__}")
+        admittance = self._make_admittance(admittance, reference)
         self.sensor_noise = sensor_noise_config(sensor_noise)
         self.observe_phase = boolean("observe_phase", observe_phase)
         self.observation_mode = choice("observation", observation, OBSERVATIONS)
@@ -346,6 +356,8 @@ class VirtualFixtureEnv(gym.Env):
             "force_rate": nonnegative_float("force_rate_weight", force_rate_weight),
         }
         self.failure_penalty = nonnegative_float("failure_penalty", failure_penalty)
+        #: The safety limits the run is stopped at (None: "off"; :mod:`vf_envs.sim.safety`).
+        self.safety: SafetyLimits | None = safety_limits(safety)
         self.workspace_radius = positive_float("workspace_radius", workspace_radius)
 
         # Simulation, built once and reused by every reset.
@@ -414,6 +426,35 @@ class VirtualFixtureEnv(gym.Env):
                           f"tool pointing down (IK error {err:.3g} m)")  # fmt: skip
 
     @staticmethod
+    def _make_admittance(admittance: Any, reference: str) -> AdmittanceConfig:
+        """The admittance of ``admittance`` (a config, a mapping of its fields, or None) in the form ``reference``.
+
+        An ``admittance`` that names its form keeps it when ``reference`` is the default; two different forms
+        given explicitly are refused.
+        """
+        form = admittance_form(reference)
+        if admittance is None:
+            return AdmittanceConfig(reference=form)
+        if isinstance(admittance, Mapping):
+            fields = dict(admittance)
+            unknown = sorted(map(repr, set(fields) - {f.name for f in dataclasses.fields(AdmittanceConfig)}))
+            if unknown:
+                raise VFError(f"unknown admittance field(s) {', '.join(unknown)}; valid: mass, damping, stiffness, "
+                              "reference")  # fmt: skip
+            if "reference" not in fields:
+                fields["reference"] = form
+            elif form != DEFAULT_ADMITTANCE_FORM and admittance_form(fields["reference"]) != form:
+                raise VFError(f"the admittance form is given twice, reference={reference!r} and admittance's "
+                              f"reference={fields['reference']!r}: give it once")  # fmt: skip
+            return AdmittanceConfig(**fields)
+        if not isinstance(admittance, AdmittanceConfig):
+            raise VFError(f"admittance must be an AdmittanceConfig or a mapping, got {type(admittance).__name__}")
+        if form != DEFAULT_ADMITTANCE_FORM and admittance.reference != form:
+            raise VFError(f"the admittance form is given twice, reference={reference!r} and an AdmittanceConfig "
+                          f"with reference={admittance.reference!r}: give it once")  # fmt: skip
+        return admittance
+
+    @staticmethod
     def _make_arm(profile: Any) -> ArmImpedance:
         if profile is None:
             return ArmImpedance()
@@ -462,6 +503,9 @@ class VirtualFixtureEnv(gym.Env):
         self._force = np.zeros(3)
         self._truth[:], self._meas[:] = (x0, np.zeros(3)), (x0, np.zeros(3))
         self._ints[_ticks.I_EXTRA_MASS] = sim.extra_mass != 0.0
+        self._ints[_ticks.I_STEPS] = 0
+        self._safety_state[:] = 0.0
+        self._safety_stop: SafetyStop | None = None
         self._error_sum, self._error_count, self._error_min = 0.0, 0, math.inf
         self._target = np.asarray(self.task.target(self.curve, 0.0), dtype=np.float64)
         sim.set_target(self._target)
@@ -587,6 +631,9 @@ class VirtualFixtureEnv(gym.Env):
         self._support = -arm.mass * self.sim.model.opt.gravity  # the person carries their hand's weight
         self._no_record = np.zeros((1, T.N_REC, 3))
         self._no_ft_noise = np.zeros((self._n_agent, 3))
+        ints[T.I_SAFETY] = self.safety is not None
+        self._safety_limits = self.safety.as_array() if self.safety is not None else np.zeros((10, 7))
+        self._safety_state, self._safety_out = np.zeros((2, 7)), np.zeros(4)
         self._bind_views()
 
     def _bind_views(self) -> None:
@@ -599,6 +646,7 @@ class VirtualFixtureEnv(gym.Env):
             "qfrc_bias": d.qfrc_bias, "sensordata": d.sensordata, "ft_rot": d.site_xmat[sim.ft_id], "ctrl": d.ctrl,
             "wrench": d.xfrc_applied[sim.handle_id],
             "q_meas": enc.state[2] if enc.active else d.qpos[:7], "qd_meas": enc.state[3] if enc.active else d.qvel[:7],
+            "qacc": d.qacc,
         }  # fmt: skip
 
     def _run_ticks(self, n: int, command: np.ndarray, hand_noise: np.ndarray, ft_noise: np.ndarray,
@@ -630,7 +678,7 @@ class VirtualFixtureEnv(gym.Env):
                 v["q_meas"], v["qd_meas"], self._force, ft_noise, ad, bd, mbk, adm.state, fixture.mu,
                 fixture.rotation, fixture.home, fixture._gain_array, fixture.torque_limits, fixture.tau,
                 self._command, hand.state, hand._noise, hand._previous, hand_noise, self._support, self._stats,
-                self._target, rec)  # fmt: skip
+                self._target, rec, v["qacc"], self._safety_limits, self._safety_state, self._safety_out)  # fmt: skip
             if status == _ticks.NEEDS_UPDATE:  # an updater without a compiled kernel (the LQT, one's own)
                 st = updater._update_trusted(self._meas[0].copy(), self._meas[1].copy())
                 self._diagnostics = updater.diagnostics
@@ -646,6 +694,9 @@ class VirtualFixtureEnv(gym.Env):
             else:
                 if status == _ticks.NON_FINITE:
                     failure = "physics diverged (non-finite state)"
+                elif status == _ticks.SAFETY_STOP:
+                    self._safety_stop = stop_from(self._safety_out, self.sim.time)
+                    failure = str(self._safety_stop)
                 break
             resume = True
         self._since_update = int(ints[_ticks.I_SINCE])
@@ -747,6 +798,8 @@ class VirtualFixtureEnv(gym.Env):
                                        "converged": diag.converged}  # fmt: skip
         if self._failure is not None:
             info["failure"] = self._failure
+            if self._safety_stop is not None:
+                info["safety_stop"] = self._safety_stop.as_dict()
         return info
 
     def _check_action(self, action: Any) -> np.ndarray:

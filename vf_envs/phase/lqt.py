@@ -40,9 +40,9 @@ Choices the paper leaves open (all configurable):
 
 Weights (``preset``): "target_following" c1 = 400, c2 = 0.14, c3 = 0.01,
 R = 1e-5 (Sec. IV-C); "center_reaching" c1 = 47.8, c2 = 0.02, c3 = 0.01,
-R = 1e-5 (Sec. IV-B). The presets also carry the task's ``x_prediction``
-(the paper leaves it open; chosen per task from measurements,
-docs/design.md §7.1). Anything given explicitly overrides the preset.
+R = 1e-5 (Sec. IV-B). Both hold x over the window (``x_prediction``),
+as Algorithm 1 is printed (docs/design.md §7.1). Anything given
+explicitly overrides the preset.
 """
 
 from __future__ import annotations
@@ -62,17 +62,15 @@ from vf_envs.phase.registry import register_updater
 
 __all__ = ["PRESETS", "X_PREDICTIONS", "LQTConfig", "LQTDiagnostics", "LQTUpdater", "discrete_system"]
 
-#: The paper's weights (Q = diag(c1·1₃, c2·1₃, c3), R) per task, and the task's x prediction: predicted in
-#: target following (held x lags the moving target by 8.9 mm and doubles the force), held in center
-#: reaching (near the EDS a predicted x makes the phase chase the EE's every move: 1.8-4.1x less time
-#: within 10 mm of the goal). docs/design.md §7.1.
+#: The paper's weights (Q = diag(c1·1₃, c2·1₃, c3), R) per task, and x held over the window in both: Algorithm
+#: 1's f(x_t̄, s), as printed (docs/design.md §7.1; "constant_velocity" is the option that removes the lag).
 PRESETS: dict[str, dict[str, float | str]] = {
     "target_following": {
         "position_weight": 400.0,
         "velocity_weight": 0.14,
         "acceleration_weight": 0.01,
         "control_weight": 1e-5,
-        "x_prediction": "constant_velocity",
+        "x_prediction": "hold",
     },
     "center_reaching": {
         "position_weight": 47.8,
@@ -122,8 +120,8 @@ class LQTConfig(UpdaterConfig):
         solver: "riccati" or "batch".
         input_matrix: "exact" or "paper".
         x_prediction: "hold" (x constant over the window, Algorithm 1 as
-            printed) or "constant_velocity" (x + kΔt·ẋ); default from the
-            preset, else "constant_velocity".
+            printed; both presets, and the default) or "constant_velocity"
+            (x + kΔt·ẋ).
     """
 
     dt: float = 0.01
@@ -149,7 +147,7 @@ class LQTConfig(UpdaterConfig):
         positive_float("tolerance", self.tolerance)
         choice("solver", self.solver, ("riccati", "batch"))
         choice("input_matrix", self.input_matrix, ("exact", "paper"))
-        defaults: dict[str, float | str] = {"x_prediction": "constant_velocity"}
+        defaults: dict[str, float | str] = {"x_prediction": "hold"}
         if self.preset is not None:
             defaults = PRESETS[choice("preset", self.preset, tuple(PRESETS))]
         for name in _PRESET_FIELDS:
