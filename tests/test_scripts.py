@@ -50,6 +50,7 @@ TINY: dict[str, list[str] | Covered] = {
     "fig_eds_cost.py": ["--resolution", "10", "--out", "fig2.png"],
     "fig_reaching_profiles.py": ["--duration", "0.2", "--out", "fig3.png"],
     "fit_accuracy.py": ["--shapes", "arc", "--noise", "0.3", "--seeds", "0,1", "--points", "2000", "--out", "fit.json"],
+    "fit_sensor_noise.py": ["--synthetic", "--seconds", "4", "--users", "1", "--out", "noise"],
     "lqt_lag.py": ["--speed", "0.5", "--dts", "0.01", "--horizons", "25"],
     "modelling_choices.py stability": ["--no-progress", "stability", "--ratios", "0.8"],
     "modelling_choices.py random-hand": ["--no-progress", "random-hand", "--episodes", "1", "--duration", "0.2"],
@@ -102,6 +103,8 @@ EXPECT: dict[str, Expect] = {
         stdout=("| shape | noise [mm] | seed | basis | L error |", "| arc | 0.3 | 1 | ", "Worst over seeds 0, 1",
                 "| shape | noise [mm] | L error | κ max |"),
         json={"fit.json": FIT_KEYS}),
+    "fit_sensor_noise.py": Expect(stdout=("sampling jitter: 0.2", "| RMS speed [cm/s] | recordings [µm] |"),
+                                  png=("noise/sensor_noise.png",)),
     "lqt_lag.py": Expect(stdout=("| Δt [ms] | T_W = 25 hold | T_W = 25 constant_velocity |", "| 10 | ")),
     "modelling_choices.py stability": Expect(
         stdout=("| form | updater | r/R | EE speed 1 s after the kick [m/s] | 2 s after [m/s] |",

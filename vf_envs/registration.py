@@ -15,7 +15,9 @@ of the paper (Sec. IV-B, IV-C). :func:`register_task` adds a task of your own.
 
 ``-v0`` (Gymnasium's convention: a changed behaviour gets a new version, the
 old one stays) is each id with its earlier defaults, :data:`V0_DEFAULTS`:
-the admittance relative to the moving reference and no safety limits.
+the admittance relative to the moving reference, no safety limits and the
+measurement model without its sampling jitter; and the task's own
+(``Task.v0_fields``: target following's LQT predicted x).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ _ENTRY = "vf_envs.envs.vf_env:VirtualFixtureEnv"
 #: The current version of every env id (``vf_envs/<env_name>-v<ENV_VERSION>``).
 ENV_VERSION = 1
 #: What ``-v0`` sets against the current defaults (docs/design.md §7.2; the envs' Version History).
-V0_DEFAULTS = {"reference": "relative", "safety": "off"}
+V0_DEFAULTS = {"reference": "relative", "safety": "off", "sensor_noise": {"timing_jitter": 0.0}}
 #: The current Gymnasium id of each registered task (the one map; :func:`register_task` adds to it).
 TASK_ENV_IDS: dict[str, str] = {}
 
@@ -55,10 +57,11 @@ def register_task(task: type[Task]) -> str:
     """
     add_task(task)
     steps = task().max_episode_steps()
-    for version, defaults in ((ENV_VERSION, {}), (0, V0_DEFAULTS)):
+    v0_task = task(**task.v0_fields) if task.v0_fields else task.name
+    for version, kwargs in ((ENV_VERSION, {"task": task.name}), (0, {"task": v0_task, **V0_DEFAULTS})):
         gym_id = f"vf_envs/{task.env_name}-v{version}"
         if gym_id not in registry:
-            register(id=gym_id, entry_point=_ENTRY, max_episode_steps=steps, kwargs={"task": task.name, **defaults})
+            register(id=gym_id, entry_point=_ENTRY, max_episode_steps=steps, kwargs=kwargs)
     TASK_ENV_IDS[task.name] = f"vf_envs/{task.env_name}-v{ENV_VERSION}"
     return TASK_ENV_IDS[task.name]
 

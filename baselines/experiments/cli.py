@@ -110,9 +110,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--lqt-x-prediction", default="task", choices=SETTINGS["lqt_x_prediction"],
                    help="how the LQT sees x over its window: task = each task's preset (default; both hold it, as "
                    "Algorithm 1 is printed); constant_velocity = x + kΔt·ẋ; hold = x fixed")  # fmt: skip
-    p.add_argument("--sensor-noise", default="on", choices=SETTINGS["sensor_noise"],
-                   help="on: quantised joint encoders, velocity estimate and F/T noise (vf_envs.sim.sensors, default); "
-                   "off: exact measurements")  # fmt: skip
+    p.add_argument("--sensor-noise", default=SETTINGS["sensor_noise"][0], choices=SETTINGS["sensor_noise"],
+                   help="on: quantised joint encoders, velocity estimate, F/T noise and the sampling jitter fitted to a "
+                   "real Panda's recordings (vf_envs.sim.sensors, default); encoders: the same without the jitter; off: "
+                   "exact measurements")  # fmt: skip
     p.add_argument("--reaching-goal", default="equidistant", choices=SETTINGS["reaching_goal"],
                    help="center reaching's goal: equidistant = the point whose distances to the arc vary least, the "
                    "EDS (default); osculating = the osculating centre of the arc's middle point (the paper's words)")  # fmt: skip

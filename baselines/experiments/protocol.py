@@ -30,7 +30,7 @@ from vf_envs.envs.tasks import make_task
 from vf_envs.registration import ENV_VERSION
 from vf_envs.sim.safety import SAFETY_CHOICES
 
-__all__ = ["CURVE_SETS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "learned_policy",
+__all__ = ["CURVE_SETS", "HELD_OUT_SEEDS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "learned_policy",
            "parse_updaters", "task_updaters"]
 
 #: ``--curves`` choices: the tasks' demonstrated default curves, or the exact shapes they demonstrate.
@@ -42,7 +42,7 @@ SETTINGS: dict[str, tuple[str, ...]] = {
     "safety": SAFETY_CHOICES,
     "curves": CURVE_SETS,
     "lqt_x_prediction": ("task", "constant_velocity", "hold"),
-    "sensor_noise": ("on", "off"),
+    "sensor_noise": ("on", "encoders", "off"),
     "reaching_goal": ("equidistant", "osculating"),
     "lqt_dt": ("0.01", "0.005", "0.002", "0.001"),
     "lqt_weights": ("paper", "x0.25", "x0.5", "x2", "x4"),
@@ -58,6 +58,11 @@ MIN_DURATION, MAX_DURATION = 0.2, 3600.0
 
 #: The paper's two tasks (Sec. IV-B, IV-C), the default of every protocol.
 PAPER_TASKS = ("center_reaching", "target_following")
+
+#: Population seeds held out: no default was chosen on them, and nothing but the verdicts of the README and
+#: docs/design.md §7 runs them (``vf-atlas --seeds 1000,...,1019``; BENCHMARKS.md, "Held-out seeds"). The
+#: defaults were set first, from the paper's text, physics and cited measurements (docs/design.md §7).
+HELD_OUT_SEEDS = tuple(range(1000, 1020))
 
 
 _HEX = re.compile(r"[0-9a-f]{64}")
@@ -143,7 +148,8 @@ class RunSpec:
             demonstrate).
         lqt_x_prediction: the LQT's ``x_prediction``: "task" (the task's
             preset), "hold" or "constant_velocity".
-        sensor_noise: "on" (the measurement model, vf_envs.sim.sensors) or
+        sensor_noise: "on" (the measurement model, vf_envs.sim.sensors),
+            "encoders" (the model without its sampling jitter) or
             "off" (exact measurements).
         reaching_goal: center reaching's goal, "equidistant" (the point whose
             distances to the arc vary least; the default) or "osculating"

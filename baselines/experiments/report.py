@@ -657,14 +657,20 @@ def _settings_lines(settings: dict[str, Any]) -> list[str]:
     form = {"relative": "relative to the moving reference, M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + K(μ̂-μ) = F, μ̇ and μ̈ of eq. 4",
             "static": "eq. 17 as printed, M μ̂̈ + B μ̂̇ + K(μ̂-μ) = F"}[settings["reference"]]  # fmt: skip
     noise = settings["sensor_noise"]
-    noise_txt = ("off (exact x, ẋ, F)" if not (noise["force"] or noise["joint_resolution"]) else
+    jitter = noise.get("timing_jitter", 0.0)
+    noise_txt = ("off (exact x, ẋ, F)" if not (noise["force"] or noise["joint_resolution"] or jitter) else
                  f"F/T {noise['force']:g} N, joint quantisation {noise['joint_resolution']:.3g} rad, velocity estimate "
-                 f"low-passed at {noise['velocity_cutoff']:g} Hz")  # fmt: skip
+                 f"low-passed at {noise['velocity_cutoff']:g} Hz, the updater's x sampled with a jitter of "
+                 f"{1000 * jitter:.2g} ms")  # fmt: skip
     dt, weights = settings.get("lqt_dt", 0.01), settings.get("lqt_weights", "paper")
     weights_txt = "Sec. IV's" if weights == "paper" else f"Sec. IV's c1, c2, c3 times {weights[1:]}"
-    head = ["Settings (`--reference`, `--lqt-x-prediction`, `--lqt-dt`, `--lqt-weights`, `--sensor-noise`, `--curves`, "
-            "`--reaching-goal`):", "",
+    safety = settings.get("safety", "panda")
+    safety_txt = ("the Panda's limits: a run that crosses one ends in a safety stop (vf_envs.sim.safety)"
+                  if safety == "panda" else "off")  # fmt: skip
+    head = ["Settings (`--reference`, `--safety`, `--lqt-x-prediction`, `--lqt-dt`, `--lqt-weights`, `--sensor-noise`, "
+            "`--curves`, `--reaching-goal`):", "",
             f"- admittance: {form};",
+            f"- safety: {safety_txt};",
             "- LQT x over the window: " + ", ".join(f"{t.replace('_', ' ')} {v}" for t, v in
                                                     settings["lqt_x_prediction"].items()) + ";",
             f"- LQT Δt {dt:g} s (window T_W = {round(0.5 / dt)}, 0.5 s), weights {weights_txt};"]  # fmt: skip

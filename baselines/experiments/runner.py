@@ -86,19 +86,25 @@ def task_curve(task: str, curves: str) -> str:
     raise VFError(f"curves must be one of {', '.join(CURVE_SETS)}, got {curves!r}")
 
 
+def sensor_model(setting: str) -> Any:
+    """The :class:`~vf_envs.sim.sensors.SensorNoise` of a ``sensor_noise`` setting: on, encoders (no jitter) or off."""
+    from vf_envs.sim.sensors import SensorNoise
+
+    return {"on": SensorNoise(), "encoders": SensorNoise.encoders(), "off": SensorNoise.off()}[setting]
+
+
 def report_settings(settings: dict[str, str], tasks: Sequence[str] = PAPER_TASKS) -> dict[str, Any]:
     """The modelling choices of a sweep over ``tasks`` as the report states them (summary.json ``settings``)."""
     from vf_envs.phase import make_updater
-    from vf_envs.sim.sensors import SensorNoise
 
     xp = settings.get("lqt_x_prediction", "task")
     noise = settings.get("sensor_noise", "on")
-    task_xp = {t: make_updater("lqt", **make_task(t).lqt_options).config.x_prediction for t in tasks}
+    task_xp = {t: make_updater("lqt", **make_task(t).updater_options("lqt")).config.x_prediction for t in tasks}
     return {
         "reference": settings.get("reference", SETTINGS["reference"][0]),
         "safety": settings.get("safety", SETTINGS["safety"][0]),
         "lqt_x_prediction": {task: (task_xp[task] if xp == "task" else xp) for task in tasks},
-        "sensor_noise": (SensorNoise() if noise == "on" else SensorNoise.off()).as_dict(),
+        "sensor_noise": sensor_model(noise).as_dict(),
         "curves": {task: task_curve(task, settings.get("curves", "demonstrated")) for task in tasks},
         "reaching_goal": settings.get("reaching_goal", "equidistant"),
         "lqt_dt": float(settings.get("lqt_dt", SETTINGS["lqt_dt"][0])),
@@ -114,7 +120,7 @@ def lqt_kwargs(spec: RunSpec, task: Any) -> dict[str, Any]:
     if spec.lqt_x_prediction != "task":
         options["x_prediction"] = spec.lqt_x_prediction
     if spec.lqt_dt != SETTINGS["lqt_dt"][0]:
-        base = LQTConfig(**task.lqt_options)
+        base = LQTConfig(**task.updater_options("lqt"))
         dt = float(spec.lqt_dt)
         options.update(dt=dt, horizon=int(round(base.horizon * base.dt / dt)))
     if spec.lqt_weights != "paper":
@@ -122,7 +128,7 @@ def lqt_kwargs(spec: RunSpec, task: Any) -> dict[str, Any]:
         preset = PRESETS[task.lqt_options.get("preset", "target_following")]
         for name in ("position_weight", "velocity_weight", "acceleration_weight"):
             options[name] = float(preset[name]) * factor
-    return {**task.lqt_options, **options} if options else {}
+    return {**task.updater_options("lqt"), **options} if options else {}
 
 
 def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -143,7 +149,7 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     if "goal" in {f.name for f in dataclasses.fields(task)}:  # center reaching's choice of goal
         task = dataclasses.replace(task, goal=spec.reaching_goal)
     env = gym.make(env_id(spec.task), task=task, updater=spec.updater, updater_kwargs=updater_kwargs or None,
-                   operator_profile=profile.arm, record=True, sensor_noise=spec.sensor_noise == "on",
+                   operator_profile=profile.arm, record=True, sensor_noise=sensor_model(spec.sensor_noise),
                    reference=spec.reference, safety=spec.safety, curve=task_curve(spec.task, spec.curves),
                    max_episode_steps=10**9)  # fmt: skip
     try:

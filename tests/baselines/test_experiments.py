@@ -106,7 +106,8 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
         "reference": "static",
         "safety": "panda",
         "lqt_x_prediction": {"target_following": "hold", "center_reaching": "hold"},
-        "sensor_noise": {"force": 0.05, "joint_resolution": 2 * np.pi / 2**19, "velocity_cutoff": 100.0},
+        "sensor_noise": {"force": 0.05, "joint_resolution": 2 * np.pi / 2**19, "velocity_cutoff": 100.0,
+                         "timing_jitter": 2.2e-4},
         "curves": {"target_following": "demonstrated_monitor_path", "center_reaching": "demonstrated_arc"},
         "reaching_goal": "equidistant",
         "lqt_dt": 0.01,
@@ -179,7 +180,7 @@ def test_report_settings_name_each_choice():
     from baselines.experiments.runner import report_settings
 
     off = report_settings({"sensor_noise": "off", "lqt_x_prediction": "hold", "reference": "static", "curves": "exact"})
-    assert off["sensor_noise"] == {"force": 0.0, "joint_resolution": 0.0, "velocity_cutoff": 100.0}
+    assert off["sensor_noise"] == {"force": 0.0, "joint_resolution": 0.0, "velocity_cutoff": 100.0, "timing_jitter": 0.0}
     assert off["lqt_x_prediction"] == {"target_following": "hold", "center_reaching": "hold"}
     assert off["curves"] == {"target_following": "monitor_path", "center_reaching": "arc"}
     assert off["reference"] == "static"

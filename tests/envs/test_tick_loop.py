@@ -53,7 +53,9 @@ def _object_path_step(env, action):
     sim, hand, fixture, enc, updater = u.sim, u._hand, u.fixture, u._encoders, u.updater
     a = np.clip(action, -1, 1)
     command = u._x_last + a * u.hand_reach if u.action_mode == "hand" else a * u.max_force
-    noise = u._hand_noise(u._n_agent)
+    noise = u._hand_noise(u._n_agent)  # the env's draws, in its order: the hand's, the F/T sensor's, the jitter
+    ft_noise = u.np_random.normal(0.0, u.sensor_noise.force, (u._n_agent, 3)) if u.sensor_noise.force > 0 else None
+    jitter = u._jitter(u._n_agent)
     support = -u.arm.mass * sim.model.opt.gravity
     stats, phase, since, rows = np.zeros(2), u._phase, u._since_update, []
     for k in range(u._n_agent):
@@ -66,11 +68,12 @@ def _object_path_step(env, action):
             q, qd = enc.q, enc.qdot
         else:
             x, xd, q, qd = x_true.copy(), xd_true.copy(), sim.data.qpos[:7], sim.data.qvel[:7]
+        sampled = x + xd_true * jitter[k]  # the position the updater receives and the log keeps
         force = sim.ft_force()
-        if u.sensor_noise.force > 0:
-            force = force + u.np_random.normal(0.0, u.sensor_noise.force, 3)
+        if ft_noise is not None:
+            force = force + ft_noise[k]
         if updater.guides:
-            phase = updater.update(x, xd) if since == 0 else updater.propagate(since * u.control_dt)
+            phase = updater.update(sampled, xd) if since == 0 else updater.propagate(since * u.control_dt)
             since = (since + 1) % u._n_updater
         jac_com, weight = sim.weight_correction()
         tau = fixture.tick(phase, force, x, jac, jminv, sim.data.qfrc_bias, jac_com, weight, q, qd, sim.ee_rotation())
@@ -81,7 +84,7 @@ def _object_path_step(env, action):
         sim.step2()
         s = phase.s if updater.guides else np.nan
         mu_hat = fixture.mu_hat if updater.guides else np.full(3, np.nan)
-        rows.append(np.r_[x_true, x, force, hand.force, s, mu_hat])
+        rows.append(np.r_[x_true, sampled, force, hand.force, s, mu_hat])
     u._x_last, u._phase, u._since_update = x_true, phase, since
     return np.array(rows)
 

@@ -166,11 +166,15 @@ def test_a_one_tick_excursion_is_caught_on_its_tick(tick):
 
 
 def test_v1_is_eq_17_with_the_panda_limits_and_v0_keeps_the_earlier_defaults():
-    assert V0_DEFAULTS == {"reference": "relative", "safety": "off"}
+    assert V0_DEFAULTS == {"reference": "relative", "safety": "off", "sensor_noise": {"timing_jitter": 0.0}}
     for current, legacy in zip(ENV_IDS, LEGACY_ENV_IDS):
         new, old = gym.make(current).unwrapped, gym.make(legacy).unwrapped
         assert new.admittance_config.reference == "static" and new.safety == SafetyLimits.panda()
         assert old.admittance_config.reference == "relative" and old.safety is None
+        assert new.sensor_noise.timing_jitter > 0 and old.sensor_noise.timing_jitter == 0
+        lqt_new, lqt_old = gym.make(current, updater="lqt").unwrapped, gym.make(legacy, updater="lqt").unwrapped
+        assert lqt_new.updater.config.x_prediction == "hold"  # Algorithm 1 as printed
+        assert lqt_old.updater.config.x_prediction == ("constant_velocity" if "Following" in legacy else "hold")
         assert gym.spec(current).max_episode_steps == gym.spec(legacy).max_episode_steps
 
 

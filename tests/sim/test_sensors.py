@@ -53,3 +53,52 @@ def test_velocity_is_the_low_passed_difference_of_the_quantised_positions():
     _, xd = _measure(enc, [0.6 * R, 0.0, 0.0, 0.0], jac)
     assert enc.qdot[0] == pytest.approx((1.0 - alpha) * alpha * R / DT, rel=1e-12)
     assert xd[0] == pytest.approx(enc.qdot[0], rel=1e-12)  # ẋ_m = J_p q̇_m
+
+
+# ---------------------------------------------------------------- the sampling jitter
+def test_the_updaters_x_is_sampled_at_a_jittered_instant_common_to_the_three_axes():
+    """x_rec = x_true + ẋ_true δ, one δ per tick for every axis, uniform with std timing_jitter (no other term on)."""
+    import gymnasium as gym
+
+    import vf_envs  # noqa: F401
+
+    tau = 3e-4
+    env = gym.make("vf_envs/TargetFollowing-v1", updater="gc", record=True, action_mode="force", safety="off",
+                   sensor_noise={"force": 0.0, "joint_resolution": 0.0, "timing_jitter": tau})  # fmt: skip
+    env.reset(seed=4)
+    for k in range(100):  # the hand pushes back and forth: the EE swings without leaving the workspace
+        env.step(0.3 * np.sin(2 * np.pi * k / 50) * np.array([1.0, 0.8, 0.5]))
+    rec = env.unwrapped.recording()
+    v = rec["xdot"]  # with exact encoders the measured ẋ is the true J q̇ of the tick
+    moving = np.all(np.abs(v) > 0.02, axis=1)
+    shift = (rec["x"] - rec["x_true"])[moving] / v[moving]
+    assert moving.sum() > 500
+    np.testing.assert_allclose(shift[:, 1], shift[:, 0], rtol=1e-9, atol=1e-12)  # one instant for every axis
+    assert shift[:, 0].std() == pytest.approx(tau, rel=0.1)
+    assert np.abs(shift).max() <= math.sqrt(3.0) * tau * 1.05  # uniform: within ±√3 std
+    off = gym.make("vf_envs/TargetFollowing-v1", updater="gc", record=True, sensor_noise=SensorNoise.encoders())
+    assert off.unwrapped.sensor_noise.timing_jitter == 0.0 and SensorNoise().timing_jitter == 2.2e-4
+
+
+def test_the_fit_recovers_the_floor_and_the_jitter_of_a_synthetic_recording():
+    """A hand-drawn figure at 1-15 cm/s, sampled 0.25 ms off at random, plus 2 µm of white noise per axis."""
+    from vf_envs.sim.noise_fit import fit
+
+    rng = np.random.default_rng(11)
+    recordings = []
+    for k in range(3):
+        t = np.arange(0.0, 12.0, DT)
+        jittered = t + rng.uniform(-0.5, 0.5, len(t)) * math.sqrt(12.0) * 2.5e-4
+        phase = 0.6 * jittered + 0.4 * np.sin(0.5 * jittered + k)  # an uneven pace with pauses-to-slow stretches
+        path = np.c_[0.1 * np.cos(phase), 0.06 * np.sin(2 * phase), np.zeros_like(phase)]
+        recordings.append(path + rng.normal(0.0, 2e-6, path.shape))
+    result = fit(recordings)
+    assert result.jitter == pytest.approx(2.5e-4, rel=0.1)
+    assert result.shift_correlation > 0.8
+    assert result.jitter_from_slope[:2] == pytest.approx([2.5e-4, 2.5e-4], rel=0.25)
+    # 2 µm of white noise, 89 % of whose power lies above 55 Hz at 1 kHz
+    assert result.floor == pytest.approx(np.full(3, 2e-6 * math.sqrt(0.89)), rel=0.2)
+    with pytest.raises(ValueError, match="not a directory"):
+        from vf_envs.sim.noise_fit import load_recordings
+
+        load_recordings("/nonexistent/dataset")

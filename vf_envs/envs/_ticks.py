@@ -125,7 +125,7 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
               jac, jminv, jac_com, extra_weight, truth, meas, enc_state, q_meas, qd_meas, force, ft_noise,
               ad, bd, mbk, adm, mu, rot_des, q_home, gains, tau_limit, tau,
               command, hand_state, hand_params, hand_previous, hand_noise, support, stats,
-              target, rec, qacc, safety, safety_state, safety_out):  # pragma: no cover - compiled  # fmt: skip
+              target, rec, qacc, safety, safety_state, safety_out, jitter, sampled):  # pragma: no cover - compiled  # fmt: skip
     """Run ticks ``k .. n-1``; return (the tick it stopped at, status).
 
     ``resume``: tick ``k`` was stopped at with :data:`NEEDS_UPDATE` or
@@ -133,6 +133,9 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
     an update, phase[0:4]): continue it after its measurement. ``ints[I_DONE]``
     counts the completed ticks of the step. ``q_meas``, ``qd_meas``: the
     measured joint state the controller uses (the encoders' or the true one).
+    ``jitter[k]`` [s]: the sampling-time offset of tick k's position as the
+    phase updater receives it and the record keeps it, ``sampled`` = x_m + ẋ
+    jitter[k] (the controller uses x_m; vf_envs.sim.sensors).
     With ``ints[I_SAFETY]`` every tick first checks the state against the
     limits ``safety`` (:func:`vf_envs.sim.safety.check_limits`; ``qacc`` the
     simulator's accelerations, ``safety_state`` the last tick's accelerations
@@ -179,11 +182,13 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
                 for i in range(3):
                     meas[0, i] = truth[0, i]
                     meas[1, i] = truth[1, i]
+            for i in range(3):
+                sampled[i] = meas[0, i] + truth[1, i] * jitter[k]
             if control and guides:
                 if ints[I_SINCE] == 0:
                     if kernel == 0:
                         return k, NEEDS_UPDATE
-                    if not _update(kernel, breaks, c0, c1, c2, kparams, phase, meas[0], meas[1], reals[R_UPDATER_DT],
+                    if not _update(kernel, breaks, c0, c1, c2, kparams, phase, sampled, meas[1], reals[R_UPDATER_DT],
                                    length, buf):  # fmt: skip
                         return k, NON_FINITE
                     for i in range(3):
@@ -233,7 +238,7 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
         if ints[I_RECORD] != 0:
             r = rec[k]
             for i in range(3):
-                r[REC_X, i] = meas[0, i]
+                r[REC_X, i] = sampled[i]
                 r[REC_XDOT, i] = meas[1, i]
                 r[REC_X_TRUE, i] = truth[0, i]
                 r[REC_FORCE, i] = force[i]

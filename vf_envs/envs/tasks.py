@@ -54,7 +54,18 @@ class Task(abc.ABC):
     #: The camera the env renders from when given none (:data:`vf_envs.sim.panda.CAMERAS`): "face"
     #: looks at the curve's plane face-on, "oblique" 40° off it, beside the arm.
     camera: ClassVar[str] = "face"
+    #: The fields the task's ``-v0`` env id sets: the task's earlier behaviour (:mod:`vf_envs.registration`).
+    v0_fields: ClassVar[Mapping[str, Any]] = {}
     duration: float = 60.0
+    #: The LQT's x over its window on this task, "hold" or "constant_velocity"; None: :attr:`lqt_options`'s.
+    lqt_x_prediction: str | None = None
+
+    def updater_options(self, updater: str) -> dict[str, Any]:
+        """The options ``updater`` takes on this task: the LQT's weights and x prediction, nothing for the others."""
+        if updater != "lqt":
+            return {}
+        extra = {} if self.lqt_x_prediction is None else {"x_prediction": self.lqt_x_prediction}
+        return {**self.lqt_options, **extra}
 
     def default_curve(self) -> Curve:
         """The curve used when the environment is given none."""
@@ -174,6 +185,7 @@ class TargetFollowingTask(Task):
     env_name = "TargetFollowing"
     default_curve_name = "demonstrated_monitor_path"
     lqt_options = {"preset": "target_following"}
+    v0_fields = {"lqt_x_prediction": "constant_velocity"}  # before v1 the task's LQT predicted x
     operator = "baselines.scripted:TargetFollowingOperator"
     camera = "face"  # the monitor path from the front
     duration: float = 50.0

@@ -256,8 +256,11 @@ class VirtualFixtureEnv(gym.Env):
 
     * v1: eq. 17 as printed by default (``reference="static"``) and the
       Panda's safety limits (``safety="panda"``): a run that crosses one ends
-      in a safety stop (docs/design.md §7.2). ``vf_envs/<Task>-v0`` stays
-      registered with ``reference="relative", safety="off"``.
+      in a safety stop (docs/design.md §7.2); the measurement model adds the
+      sampling jitter of the updater's x fitted to a real Panda's recordings
+      (:class:`~vf_envs.sim.sensors.SensorNoise`, §7.5).
+      ``vf_envs/<Task>-v0`` stays registered with ``reference="relative",
+      safety="off"`` and no jitter.
     * v0: initial release. Since: the relative admittance form and the
       measurement model by default (``reference="static"`` and
       ``sensor_noise=False`` give the earlier behaviour); the
@@ -333,9 +336,7 @@ class VirtualFixtureEnv(gym.Env):
 
         if updater_kwargs is not None and not isinstance(updater_kwargs, Mapping):
             raise VFError(f"updater_kwargs must be a mapping of the updater's options, got {updater_kwargs!r}")
-        opts = dict(updater_kwargs or {})
-        if updater == "lqt":  # the task's weights, unless given
-            opts = {**self.task.lqt_options, **opts}
+        opts = {**self.task.updater_options(updater), **(updater_kwargs or {})}  # the task's LQT weights, unless given
         if updater_dt is not None:
             opts["dt"] = positive_float("updater_dt", updater_dt)
         self.updater: PhaseUpdater = make_updater(updater, **opts)
@@ -533,8 +534,9 @@ class VirtualFixtureEnv(gym.Env):
         n = self._n_agent
         hand_noise = self._hand_noise(n)
         ft_noise = self._ft_noise(-(-n // self._n_control))
+        jitter = self._jitter(n)
         rec = np.empty((n, _ticks.N_REC, 3)) if self.record else self._no_record
-        done, failure = self._run_ticks(n, command, hand_noise, ft_noise, rec)
+        done, failure = self._run_ticks(n, command, hand_noise, ft_noise, jitter, rec)
         if failure:
             self._failure = failure
         x_true, x, xd = self._truth[0].copy(), self._meas[0].copy(), self._meas[1].copy()
@@ -631,6 +633,7 @@ class VirtualFixtureEnv(gym.Env):
         self._support = -arm.mass * self.sim.model.opt.gravity  # the person carries their hand's weight
         self._no_record = np.zeros((1, T.N_REC, 3))
         self._no_ft_noise = np.zeros((self._n_agent, 3))
+        self._no_jitter, self._sampled = np.zeros(self._n_agent), np.zeros(3)
         ints[T.I_SAFETY] = self.safety is not None
         self._safety_limits = self.safety.as_array() if self.safety is not None else np.zeros((10, 7))
         self._safety_state, self._safety_out = np.zeros((2, 7)), np.zeros(4)
@@ -650,7 +653,7 @@ class VirtualFixtureEnv(gym.Env):
         }  # fmt: skip
 
     def _run_ticks(self, n: int, command: np.ndarray, hand_noise: np.ndarray, ft_noise: np.ndarray,
-                   rec: np.ndarray) -> tuple[int, str]:  # fmt: skip
+                   jitter: np.ndarray, rec: np.ndarray) -> tuple[int, str]:  # fmt: skip
         """The physics ticks of one agent step (:func:`vf_envs.envs._ticks.run_ticks`); (ticks done, failure or "")."""
         sim, fixture, hand, updater, phase = self.sim, self.fixture, self._hand, self.updater, self._phase_buf
         m, d = sim.model, sim.data
@@ -678,9 +681,10 @@ class VirtualFixtureEnv(gym.Env):
                 v["q_meas"], v["qd_meas"], self._force, ft_noise, ad, bd, mbk, adm.state, fixture.mu,
                 fixture.rotation, fixture.home, fixture._gain_array, fixture.torque_limits, fixture.tau,
                 self._command, hand.state, hand._noise, hand._previous, hand_noise, self._support, self._stats,
-                self._target, rec, v["qacc"], self._safety_limits, self._safety_state, self._safety_out)  # fmt: skip
+                self._target, rec, v["qacc"], self._safety_limits, self._safety_state, self._safety_out, jitter,
+                self._sampled)  # fmt: skip
             if status == _ticks.NEEDS_UPDATE:  # an updater without a compiled kernel (the LQT, one's own)
-                st = updater._update_trusted(self._meas[0].copy(), self._meas[1].copy())
+                st = updater._update_trusted(self._sampled.copy(), self._meas[1].copy())
                 self._diagnostics = updater.diagnostics
                 phase[_ticks.P_S], phase[_ticks.P_SD], phase[_ticks.P_SDD] = st.s, st.sdot, st.sddot
                 phase[_ticks.P_JERK] = getattr(updater, "_jerk", 0.0)
@@ -716,6 +720,13 @@ class VirtualFixtureEnv(gym.Env):
         if self.sensor_noise.force > 0:
             return self.np_random.normal(0.0, self.sensor_noise.force, (rows, 3))
         return self._no_ft_noise[:rows]
+
+    def _jitter(self, n: int) -> np.ndarray:
+        """The sampling-time offsets of the updater's position for ``n`` ticks [s]: uniform, std ``timing_jitter``."""
+        tau = self.sensor_noise.timing_jitter
+        if tau > 0:
+            return self.np_random.uniform(-0.5, 0.5, n) * (math.sqrt(12.0) * tau)
+        return self._no_jitter[:n]
 
     def _hand_noise(self, n: int) -> np.ndarray:
         """Standard-normal inputs of the hand's noise channels for ``n`` ticks (zeros if quiet)."""

@@ -8,7 +8,8 @@ module measures in them, per window of ``WINDOW`` samples:
 
 * the **high-frequency position noise**: the RMS of x high-passed at
   ``CUTOFF_HZ`` (zero-phase Butterworth), per axis;
-* the **speed** of each axis (|ẋ| of x low-passed at 10 Hz, averaged);
+* the **speed** of each axis (ẋ of x low-passed at 10 Hz, its RMS: the noise
+  power of a jitter τ is τ² times the mean of ẋ²);
 * the **time shift** each sample implies: the part of x off its smooth
   path, projected on the velocity, over the speed² (x(t + δ) ≈ x + ẋδ).
 
@@ -47,7 +48,7 @@ MAX_BYTES = 64 * 2**20
 
 @dataclass(frozen=True)
 class WindowStats:
-    """Per window: ``speed`` (n, 3) [m/s] per axis, ``noise`` (n, 3) [m] the high-passed RMS per axis."""
+    """Per window: ``speed`` (n, 3) [m/s] the RMS speed per axis, ``noise`` (n, 3) [m] the high-passed RMS per axis."""
 
     speed: np.ndarray
     noise: np.ndarray
@@ -112,7 +113,7 @@ def window_stats(recordings: list[np.ndarray], dt: float = 0.001) -> WindowStats
         velocity = signal.sosfiltfilt(low, np.gradient(x, dt, axis=0), axis=0)
         for start in range(WINDOW // 2, len(x) - WINDOW - WINDOW // 2, WINDOW):  # away from the filters' ends
             part = slice(start, start + WINDOW)
-            speeds.append(np.abs(velocity[part]).mean(axis=0))
+            speeds.append(np.sqrt((velocity[part] ** 2).mean(axis=0)))  # RMS: noise² = a² + τ² mean(v²)
             noises.append(np.sqrt((noise[part] ** 2).mean(axis=0)))
     return WindowStats(np.array(speeds), np.array(noises))
 

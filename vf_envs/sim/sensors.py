@@ -16,7 +16,10 @@ Model, per physics tick:
   ``velocity_cutoff`` (the quantisation steps become velocity noise, as on
   the robot);
 * x_m = x + J_p (q_m - q), ẋ_m = J_p q̇_m (first order in the tiny q_m - q);
-* the F/T force plus white noise of std ``force`` per axis.
+* the F/T force plus white noise of std ``force`` per axis;
+* the position the phase updater receives and the log records is sampled at
+  a jittered instant: x_m + ẋ δ, δ uniform with std ``timing_jitter``, drawn
+  every tick (the controller keeps the exactly timed x_m).
 
 Values -- assumptions of this suite, stated as such: ``force`` 0.05 N, the
 order of the resolution of a 6-axis F/T sensor of the size of the paper's
@@ -24,7 +27,16 @@ Schunk FT-AXIA; ``joint_resolution`` 2π/2¹⁹ rad (1.2e-5 rad, a 19-bit
 absolute encoder) and ``velocity_cutoff`` 100 Hz: Franka publishes neither
 the resolution of the Panda's link-side encoders nor the filter of its
 velocity estimate, and no measurement of them was found to cite. At a 0.8 m lever the quantisation is
-10 µm at the EE. ``vf-report --sensor-noise off`` shows what they change.
+10 µm at the EE. ``timing_jitter`` 0.22 ms is fitted to recordings of a real Panda
+(:mod:`vf_envs.sim.noise_fit`, the Panda Co-Manipulation Dataset of the paper's
+lab, with its F/T sensor): their position noise above 55 Hz is 1.7-2.1 µm at
+rest -- the level of the quantisation above -- and grows as 0.20-0.21 ms times
+each axis's own speed, and the time shifts it implies on two moving axes agree
+(correlation 0.90): the recordings are sampled at instants that scatter
+uniformly within ±0.38 ms. In the paper's set-up the phase optimisation ran in
+MATLAB and received x over ROS, and its DSJ(ẍ) was computed from such
+recordings. ``vf-report --sensor-noise off`` shows what the model changes,
+``encoders`` the model without the jitter (docs/design.md §7.5).
 """
 
 from __future__ import annotations
@@ -40,7 +52,10 @@ import numpy as np
 from vf_envs._validation import nonnegative_float, positive_float
 from vf_envs.errors import VFError
 
-__all__ = ["JointEncoders", "SensorNoise", "sensor_noise_config"]
+__all__ = ["MAX_JITTER", "JointEncoders", "SensorNoise", "sensor_noise_config"]
+
+#: [s] The largest sampling jitter (a tick of the robot's 1 kHz loop).
+MAX_JITTER = 1e-3
 
 
 @dataclass(frozen=True)
@@ -54,26 +69,36 @@ class SensorNoise:
         velocity_cutoff: cut-off of the first-order low-pass on the finite
             difference of the measured joint positions [Hz], > 0 (used when
             ``joint_resolution`` > 0).
+        timing_jitter: std of the sampling instant of the position the phase
+            updater receives and the log records [s], >= 0, at most 1 ms.
     """
 
     force: float = 0.05
     joint_resolution: float = 2 * math.pi / 2**19
     velocity_cutoff: float = 100.0
+    timing_jitter: float = 2.2e-4
 
     def __post_init__(self) -> None:
         nonnegative_float("force", self.force)
         nonnegative_float("joint_resolution", self.joint_resolution)
         positive_float("velocity_cutoff", self.velocity_cutoff)
+        if nonnegative_float("timing_jitter", self.timing_jitter) > MAX_JITTER:
+            raise VFError(f"timing_jitter={self.timing_jitter} s exceeds {MAX_JITTER} s (one tick of a 1 kHz robot)")
 
     @classmethod
     def off(cls) -> SensorNoise:
-        """Exact measurements: no quantisation, exact velocities, no F/T noise."""
-        return cls(force=0.0, joint_resolution=0.0)
+        """Exact measurements: no quantisation, exact velocities, no F/T noise, no jitter."""
+        return cls(force=0.0, joint_resolution=0.0, timing_jitter=0.0)
+
+    @classmethod
+    def encoders(cls) -> SensorNoise:
+        """The model without the sampling jitter (quantised encoders, the velocity estimate, F/T noise)."""
+        return cls(timing_jitter=0.0)
 
     @property
     def enabled(self) -> bool:
         """Whether any term is on."""
-        return self.force > 0.0 or self.joint_resolution > 0.0
+        return self.force > 0.0 or self.joint_resolution > 0.0 or self.timing_jitter > 0.0
 
     def as_dict(self) -> dict[str, float]:
         """Fields (JSON-ready)."""
@@ -96,7 +121,7 @@ def sensor_noise_config(value: Any) -> SensorNoise:
         return SensorNoise(**value)
     raise VFError(
         f"sensor_noise must be True (the defaults), False (none), a SensorNoise or a mapping of its fields "
-        f"(force, joint_resolution, velocity_cutoff), got {value!r}"
+        f"(force, joint_resolution, velocity_cutoff, timing_jitter), got {value!r}"
     )
 
 
