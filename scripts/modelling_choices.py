@@ -18,9 +18,24 @@ DSJ(ẍ) (target following) or the near-EDS p95 of d∠F/dt (center reaching),
 and physics failures per updater (``--users`` and ``--duration`` shorten the
 run: the first N of the users, episodes of that many seconds).
 
+``limits``: the documented Panda limits that are not reflexes under torque
+control (joint acceleration and jerk, the commanded torque rate), each alone
+at 1, 2 and 4 times its value, on the paper's users of ``--seed``: in how many
+runs the robot crosses it, and when first (the monitor as a measuring device).
+
+``effort``: target following under eq. 17, what the hand's force is made of:
+mean ‖F‖, its tangential part |F_τ| and the holding part ‖F‖ - |F_τ|, the
+admittance's damping b·|v_τ| at the EE's speed along the curve (what eq. 17
+demands to move along it), and the phase's lag behind the EE times k (what
+its spring adds); GC with the simulated joint friction and with the friction
+Gaz et al. identified on a Panda (RA-L 2019, the sigmoid's saturation A/2 as
+Coulomb friction: 0.27, 0.44, 0.32, 0.64, 0.42, 0.15, 0.28 N m).
+
     python scripts/modelling_choices.py stability
     python scripts/modelling_choices.py random-hand
     python scripts/modelling_choices.py filter --task center_reaching
+    python scripts/modelling_choices.py limits
+    python scripts/modelling_choices.py effort
 """
 
 from __future__ import annotations
@@ -41,6 +56,11 @@ from baselines.scripted import make_scripted_operator
 from vf_envs.curves import Curve
 from vf_envs.envs.tasks import make_task
 from vf_envs.registration import TASK_ENV_IDS
+from vf_envs.sim.safety import SafetyLimits
+
+#: Coulomb friction of a Panda's joints [N m]: half the saturation A of the sigmoid friction model identified by
+#: Gaz, Cognetti, Oliva, Robuffo Giordano, De Luca, RA-L 2019 (A = 0.546, 0.872, 0.641, 1.279, 0.839, 0.303, 0.565).
+IDENTIFIED_FRICTION = (0.273, 0.436, 0.320, 0.640, 0.420, 0.152, 0.282)
 
 ARC_RADIUS = 0.15
 ARC_CENTRE = np.array([0.55, 0.0, 0.25])
@@ -162,6 +182,101 @@ def filter_effect(args: argparse.Namespace) -> None:
                    f"{failures} of {len(ids)} |")  # fmt: skip
 
 
+def _paper_users(task: str, seed: int, n: int | None) -> list:
+    users = sample_population(seed)
+    if task == "target_following":
+        chosen = list(users[:4])
+    else:
+        chosen = [u for u in users if u.expertise == "novice"][:2] + [u for u in users if u.expertise == "expert"][:1]
+    return chosen[:n]
+
+
+def _episode(task, updater, user, seed, duration, **env_kwargs):
+    """One scripted run: (the env after it, the last info, the seconds simulated)."""
+    profile = user.dominant
+    env = gym.make(TASK_ENV_IDS[task], updater=updater, operator_profile=profile.arm, max_episode_steps=10**9,
+                   **env_kwargs)  # fmt: skip
+    operator = make_scripted_operator(task, profile, seed=seed * 1000 + user.user_id + 1)
+    obs, info = env.reset(seed=seed * 1000 + user.user_id)
+    for _ in range(max(1, round(duration / env.unwrapped.agent_dt))):
+        obs, _, terminated, _, info = env.step(operator.predict(obs)[0])
+        if terminated:
+            break
+    return env, info, env.unwrapped.sim.time
+
+
+def limits(args: argparse.Namespace) -> None:
+    documented = SafetyLimits.documented()
+    nothing = {"joint_position_min": None, "joint_position_max": None, "joint_velocity": None,
+               "translational_velocity": None, "rotational_velocity": None, "joint_collision": None,
+               "cartesian_collision": None}  # fmt: skip
+    print(f"seed {args.seed}'s users of the paper protocol, each limit alone (eq. 17, the default model)")
+    print("| task | updater | limit | x1: runs crossing it, first at [s] | x2 | x4 |")
+    print("|---|---|---|---|---|---|")
+    cases = [(t, u, lim) for t in sorted(TASK_ENV_IDS) for u in make_task(t).updaters
+             for lim in ("joint_acceleration", "joint_jerk", "torque_rate")]  # fmt: skip
+    for task, updater, limit in tqdm(cases, disable=args.no_progress, leave=False):
+        users = _paper_users(task, args.seed, args.users)
+        duration = make_task(task).duration if args.duration is None else args.duration
+        cells = []
+        for factor in (1.0, 2.0, 4.0):
+            value = np.asarray(getattr(documented, limit)) * factor
+            times = []
+            for user in users:
+                env, info, _ = _episode(task, updater, user, args.seed, duration,
+                                        safety=SafetyLimits(**nothing, **{limit: value}))  # fmt: skip
+                if "safety_stop" in info:
+                    times.append(info["safety_stop"]["time"])
+                env.close()
+            first = f", {min(times):.2f}" if times else ""
+            cells.append(f"{len(times)} of {len(users)}{first}")
+        tqdm.write(f"| {task} | {updater} | {limit} | " + " | ".join(cells) + " |")
+
+
+def effort(args: argparse.Namespace) -> None:
+    task = "target_following"
+    users = _paper_users(task, args.seed, args.users)
+    duration = make_task(task).duration if args.duration is None else args.duration
+    print(f"target following, eq. 17, seed {args.seed}'s users {[u.user_id for u in users]}, {duration:g} s each; "
+          "means over the runs' samples at 100 Hz")  # fmt: skip
+    print(r"| updater | friction | ‖F‖ [N] | \|F_τ\| [N] | ‖F‖ - \|F_τ\| [N] | b·\|v_τ\| [N] | k·lag [N] | runs stopped |")
+    print("|---|---|---|---|---|---|---|---|")
+    cases = [(u, "simulated") for u in ("gn", "lqt", "vm", "gc")] + [(u, "identified") for u in ("gc", "gn")]
+    for updater, friction in tqdm(cases, disable=args.no_progress, leave=False):
+        rows, stopped = [], 0
+        for user in users:
+            profile = user.dominant
+            env = gym.make(TASK_ENV_IDS[task], updater=updater, operator_profile=profile.arm, record=True,
+                           max_episode_steps=10**9)  # fmt: skip
+            base = env.unwrapped
+            if friction == "identified":
+                base.sim.model.dof_frictionloss[:7] = IDENTIFIED_FRICTION
+            operator = make_scripted_operator(task, profile, seed=args.seed * 1000 + user.user_id + 1)
+            obs, _ = env.reset(seed=args.seed * 1000 + user.user_id)
+            for _ in range(max(1, round(duration / base.agent_dt))):
+                obs, _, terminated, _, info = env.step(operator.predict(obs)[0])
+                if terminated:
+                    stopped += 1
+                    break
+            rec = base.recording()
+            idx = np.arange(0, len(rec["time"]), 10)
+            curve, damping, stiffness = base.curve, base.admittance_config.damping[0], base.admittance_config.stiffness[0]
+            s_near = np.array([curve.closest(rec["x_true"][i]).s for i in idx])
+            tangent = curve.d1(s_near)
+            force = rec["force"][idx]
+            f_t = np.abs(np.sum(force * tangent, axis=1))
+            v_t = np.abs(np.sum(np.gradient(rec["x_true"], base.physics_dt, axis=0)[idx] * tangent, axis=1))
+            lag = np.abs(s_near - rec["s"][idx]) if base.updater.guides else np.full(len(idx), np.nan)
+            norm = np.linalg.norm(force, axis=1)
+            rows.append((norm.mean(), f_t.mean(), (norm - f_t).mean(), damping * v_t.mean(), stiffness * _nanmean(list(lag))))
+            env.close()
+        m = np.mean(np.array(rows, dtype=float), axis=0)
+        lag_txt = "-" if np.isnan(m[4]) else f"{m[4]:.2f}"
+        damping_txt = f"{m[3]:.2f}" if updater != "gc" else "-"
+        tqdm.write(f"| {updater} | {friction} | {m[0]:.2f} | {m[1]:.2f} | {m[2]:.2f} | {damping_txt} | {lag_txt} | "
+                   f"{stopped} of {len(users)} |")  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -179,6 +294,12 @@ def main(argv: list[str] | None = None) -> int:
                    help="only the first N of the users (default: all, 4 in target following, 3 in center reaching)")  # fmt: skip
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds of each episode (default 50 in target following, 60 in center reaching)")  # fmt: skip
+    for name, help_text in (("limits", "how far the runs go past the limits that are not reflexes"),
+                            ("effort", "what the hand's force is made of in target following, and GC's friction")):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument("--seed", type=int, default=0, help="population and operator seed (default 0)")
+        p.add_argument("--users", type=int, default=None, help="only the first N of the paper protocol's users")
+        p.add_argument("--duration", type=float, default=None, help="simulated seconds of each run (default: the task's)")
     args = parser.parse_args(argv)
     error = sub.choices[args.what].error  # "usage: ... <subcommand> ...; error: ...", exit status 2
     if getattr(args, "episodes", 1) < 1:
@@ -188,7 +309,8 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "duration", None) is not None and not 0 < args.duration < math.inf:
         error(f"--duration must be > 0 and finite, got {args.duration:g}")
     try:
-        {"stability": stability, "random-hand": random_hand, "filter": filter_effect}[args.what](args)
+        {"stability": stability, "random-hand": random_hand, "filter": filter_effect, "limits": limits,
+         "effort": effort}[args.what](args)  # fmt: skip
     except ValueError as exc:
         print(f"modelling_choices: {exc}", file=sys.stderr)
         return 2

@@ -55,6 +55,8 @@ TINY: dict[str, list[str] | Covered] = {
     "modelling_choices.py stability": ["--no-progress", "stability", "--ratios", "0.8"],
     "modelling_choices.py random-hand": ["--no-progress", "random-hand", "--episodes", "1", "--duration", "0.2"],
     "modelling_choices.py filter": ["--no-progress", "filter", "--users", "1", "--duration", "0.2"],
+    "modelling_choices.py limits": ["--no-progress", "limits", "--users", "1", "--duration", "0.2"],
+    "modelling_choices.py effort": ["--no-progress", "effort", "--users", "1", "--duration", "0.2"],
     "record_video.py": Covered("tests/envs/test_env.py::test_record_video_script_writes_with_the_usual_permissions"),
     "render_env.py": ["--tasks", "center_reaching", "--at", "0.1", "--seconds", "0.2", "--fps", "10", "--size", "64x48",
                       "--gif-size", "64x48", "--out", "envs"],
@@ -115,6 +117,11 @@ EXPECT: dict[str, Expect] = {
     "modelling_choices.py filter": Expect(
         stdout=("target_following, users [0], 0.2 s each", "| noise | ṡ, s̈ low-pass | updater | mean ‖F‖ [N] |",
                 "| on | none | gn | ", "| off | 20 Hz | vm | ")),
+    "modelling_choices.py limits": Expect(
+        stdout=("| task | updater | limit | x1: runs crossing it", "| center_reaching | gn | joint_jerk | ",
+                "| target_following | gc | torque_rate | ")),
+    "modelling_choices.py effort": Expect(
+        stdout=("| updater | friction | ‖F‖ [N] |", "| gc | identified | ", "| lqt | simulated | ")),
     "render_env.py": Expect(
         stdout=("wrote envs/center_reaching.gif (2 frames",),
         png=tuple(f"envs/center_reaching_{camera}.png" for camera in ("oblique", "front", "side", "top")),

@@ -592,7 +592,7 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
                   "measurement). "
                   "DSJ jerk: the same with third derivatives (squared jerk). summary.json and results.csv also "
                   "have both as rate-independent integrals. Vibration: the mean power of the true EE acceleration "
-                  "in 15-100 Hz while the target is in the curve's bends (its most curved quarter; docs/design.md §6). "
+                  "in 15-100 Hz while the EE is in the curve's bends (its most curved quarter; docs/design.md §6). "
                   "Phase lag: mean of s*(x) - s, the exact nearest point minus the updater's phase. Runs stopped by "
                   "the Panda's safety limits count in the statistics up to the stop." if length else "", ""]  # fmt: skip
     cr = summary["center_reaching"]

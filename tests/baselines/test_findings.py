@@ -92,7 +92,7 @@ def test_vibration_in_the_bends_is_counted_in_the_bends():
     in_bend = np.repeat(bends(curve, np.array([curve.closest(target[i]).s for i in idx])), 10)
     shake = np.where(in_bend, 1e-5, 1e-6)[:, None] * np.sin(2 * np.pi * 40.0 * t)[:, None] * np.array([1.0, 0.0, 0.0])
     log = {"x_true": target + shake, "target": target}
-    out = vibration_metrics(log, curve, dt, idx)
+    out = vibration_metrics(log, curve, dt, idx, np.array([curve.closest(target[i]).s for i in idx]))
     per_amplitude = (2 * np.pi * 40.0) ** 4 / 2  # the band power of a 40 Hz sine, per unit of amplitude²
     assert out["vibration_bends"] == pytest.approx(per_amplitude * 1e-10, rel=0.05)
     # The straights' 1 µm plus what leaks across 116 boundaries in and out of the bends (and the path's own

@@ -77,25 +77,25 @@ def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict
     out["holding_force_N"] = float(hold.mean())
     out["holding_force_std_N"] = float(hold.std())
     out["phase_lag_mm"] = 1000 * float(np.mean(s_near - s[idx])) if has_phase else math.nan
-    out.update(vibration_metrics(log, curve, dt, idx))
+    out.update(vibration_metrics(log, curve, dt, idx, s_near))
     return out
 
 
-def vibration_metrics(log: dict[str, np.ndarray], curve: Any, dt: float, idx: np.ndarray) -> dict[str, float]:
-    """The EE's vibration (:data:`VIBRATION_BAND` power of the true ẍ) where the target is in a bend and elsewhere.
+def vibration_metrics(log: dict[str, np.ndarray], curve: Any, dt: float, idx: np.ndarray,
+                      s_near: np.ndarray) -> dict[str, float]:  # fmt: skip
+    """The EE's vibration (:data:`VIBRATION_BAND` power of the true ẍ) where the EE is in a bend and elsewhere.
 
     The true EE position (``x_true``; a log without it, a real robot's, gives its measured ``x``): what the hand
     on the handle feels, which the encoders' quantisation would drown at these frequencies (docs/design.md §6).
-    The regions follow the target's place on the curve (:func:`bends`, the target's nearest point at the
-    samples ``idx``, held in between), the same for every updater and for GC. [(m/s²)²];
+    The regions follow the EE's place on the curve: ``s_near``, its nearest point at the samples ``idx``, held
+    in between, in a bend or not (:func:`bends`); the same rule for every updater and for GC. [(m/s²)²];
     ``vibration_bend_ratio``: bends over straights.
     """
     x_true = log["x_true" if "x_true" in log else "x"].astype(np.float64)  # a robot's own log has the measured x only
     if len(x_true) < 64:
         return {"vibration_bends": math.nan, "vibration_straights": math.nan, "vibration_bend_ratio": math.nan}
     power = acceleration_band_power(x_true, dt, VIBRATION_BAND)
-    s_target = np.array([curve.closest(log["target"][i].astype(np.float64)).s for i in idx])
-    inside = np.repeat(bends(curve, s_target), np.diff(np.r_[idx, len(x_true)]))
+    inside = np.repeat(bends(curve, s_near), np.diff(np.r_[idx, len(x_true)]))
     bend = float(power[inside].mean()) if inside.any() else math.nan
     straight = float(power[~inside].mean()) if (~inside).any() else math.nan
     return {"vibration_bends": bend, "vibration_straights": straight,
