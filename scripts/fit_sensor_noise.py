@@ -25,6 +25,7 @@ import numpy as np
 
 from vf_envs import VFError
 from vf_envs._io import atomic_write
+from vf_envs.metrics import moving_average
 from vf_envs.sim.noise_fit import fit, load_recordings, window_stats
 from vf_envs.sim.sensors import SensorNoise
 
@@ -66,6 +67,12 @@ def _simulated(noise: SensorNoise, seconds: float, users: int) -> list[np.ndarra
                 break
         out.append(env.unwrapped.recording()["x"])
     return out
+
+
+def _roughness(recordings: list[np.ndarray], dt: float = 0.001) -> list[float]:
+    """Mean ‖ẍ‖² per sample after eq. 21's w = 20 moving average [m²/s⁴]: what DSJ(ẍ) sums, per recording."""
+    return [float(np.mean(np.sum((np.diff(moving_average(x, 20), n=2, axis=0) / dt**2) ** 2, axis=1)))
+            for x in recordings]  # fmt: skip
 
 
 def _binned(stats) -> tuple[list[float], list[float]]:
@@ -120,9 +127,11 @@ def main(argv: list[str] | None = None) -> int:
         recordings = _synthetic(args.seconds) if args.synthetic else load_recordings(args.data)
         result = fit(recordings)
         data = window_stats(recordings)
-        models = {name: _binned(window_stats(_simulated(noise, args.seconds, args.users)))
-                  for name, noise in (("encoders only", SensorNoise.encoders()),
-                                      ("with the fitted jitter", SensorNoise(timing_jitter=result.jitter)))}  # fmt: skip
+        simulated = {name: _simulated(noise, args.seconds, args.users)
+                     for name, noise in (("encoders only", SensorNoise.encoders()),
+                                         ("with the fitted jitter", SensorNoise(timing_jitter=result.jitter)),
+                                         ("exact", SensorNoise.off()))}  # fmt: skip
+        models = {name: _binned(window_stats(runs)) for name, runs in simulated.items() if name != "exact"}
     except VFError as exc:
         print(f"fit_sensor_noise: error: {exc}", file=sys.stderr)
         return 2
@@ -137,11 +146,14 @@ def main(argv: list[str] | None = None) -> int:
     for k, (a, b) in enumerate(zip(BINS[:-1], BINS[1:])):
         cells = " | ".join(f"{v[1][k]:.2f} (at {v[0][k]:.2g})" for v in models.values())
         print(f"| {100 * a:g}-{100 * b:g} | {measured[1][k]:.2f} (at {measured[0][k]:.2g}) | {cells} |")
+    rough = {"recordings": _roughness(recordings), **{f"model, {n}": _roughness(r) for n, r in simulated.items()}}
+    print("mean ‖ẍ‖² per sample after eq. 21's moving average [m²/s⁴], per recording or run: "
+          + "; ".join(f"{n} {', '.join(f'{v:.3g}' for v in vals)}" for n, vals in rough.items()))
     args.out.mkdir(parents=True, exist_ok=True)
     _figure(args.out / "sensor_noise.png", data, result, models)
     summary = {"floor_m": result.floor.tolist(), "jitter_s": result.jitter,
                "jitter_from_slope_s": result.jitter_from_slope.tolist(), "shift_correlation": result.shift_correlation,
-               "bins_m_s": list(BINS), "recordings": measured, "models": models}  # fmt: skip
+               "bins_m_s": list(BINS), "recordings": measured, "models": models, "roughness_m2_s4": rough}  # fmt: skip
     with atomic_write(args.out / "sensor_noise.json") as fh:
         json.dump(summary, fh, indent=1, allow_nan=True)
     print(f"wrote {args.out / 'sensor_noise.png'} and sensor_noise.json")

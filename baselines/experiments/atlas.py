@@ -65,10 +65,12 @@ AXES: dict[str, tuple[str, tuple[str, ...]]] = {
     "reaching_goal": ("reaching_goal", SETTINGS["reaching_goal"]),
     "operator": ("operator", ("scripted", "ppo")),
 }
-#: The grid of the README's atlas: the three choices the findings were seen to depend on (docs/design.md §7.7).
+#: The grid of the README's atlas: the choices the findings were seen to depend on (docs/design.md §7.7) and
+#: the robot's safety limits, each default first.
 DEFAULT_AXES: dict[str, tuple[str, ...]] = {
-    "reference": ("relative", "static"),
-    "lqt_x_prediction": ("constant_velocity", "hold"),
+    "reference": ("static", "relative"),
+    "safety": ("panda", "off"),
+    "lqt_x_prediction": ("hold", "constant_velocity"),
     "curve": ("demonstrated", "exact"),
 }
 #: Most cells one atlas may have.
@@ -188,11 +190,29 @@ def summarize_atlas(cells: Sequence[Cell], by_cell: dict, rows: Sequence[dict], 
         verdicts = {f.name: evaluate(f, cell_rows, runs_dir, seed=seed) for f in FINDINGS}
         out_cells.append({"id": cell.id, "settings": cell.settings, "n_runs": len(cell_rows),
                           "n_failed": sum(1 for r in cell_rows if r.get("failure")),
+                          "safety_stops": _stops_by_updater(cell_rows),
                           "findings": {k: {kk: vv for kk, vv in v.items() if kk not in ("name", "claim")}
                                        for k, v in verdicts.items()}})  # fmt: skip
     return {"axes": {k: list(v) for k, v in axes.items()}, "seeds": list(seeds), "protocol": protocol.__dict__,
             "backend": backend, "findings": [{"name": f.name, "claim": f.claim} for f in FINDINGS],
             "cells": out_cells}  # fmt: skip
+
+
+def _stops_by_updater(rows: Sequence[dict]) -> dict[str, dict[str, dict[str, Any]]]:
+    """{task: {updater: {"n_runs", "n_safety_stops", "limits": {limit: runs}}}} of a cell's runs."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for r in rows:
+        entry = out.setdefault(r["task"], {}).setdefault(r["updater"], {"n_runs": 0, "n_safety_stops": 0, "limits": {}})
+        entry["n_runs"] += 1
+        if r.get("safety_stop"):
+            entry["n_safety_stops"] += 1
+            entry["limits"][r["safety_stop"]] = entry["limits"].get(r["safety_stop"], 0) + 1
+    return out
+
+
+def cell_directory(cell_id: str) -> str:
+    """A file name for a cell's pooled report (``reports/`` under the atlas): its id with = and , replaced."""
+    return cell_id.replace("=", "-").replace(",", "_")
 
 
 def _verdict(holds: bool | None) -> str:
@@ -219,6 +239,14 @@ def _markdown(atlas: dict[str, Any]) -> str:
             ci = "" if r["ci_low"] is None else f" [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
             entries.append(f"{_verdict(r['holds'])} {r['effect']:.3g}{ci} ({r['weakest_link']})")
         lines.append(f"| {cell['id']} | {cell['n_runs']} ({cell['n_failed']}) | " + " | ".join(entries) + " |")
+    lines += ["", "Safety stops (runs that crossed one of the Panda's limits, by task and updater):", "",
+              "| cell | " + " | ".join(f"{t.replace('_', ' ')} {u.upper()}" for t, u in _task_updaters(atlas)) + " |",
+              "|---|" + "---|" * len(_task_updaters(atlas))]  # fmt: skip
+    for cell in atlas["cells"]:
+        stops = cell.get("safety_stops", {})
+        cells = [stops.get(t, {}).get(u) for t, u in _task_updaters(atlas)]
+        lines.append(f"| {cell['id']} | " + " | ".join("–" if e is None else f"{e['n_safety_stops']} of {e['n_runs']}"
+                                                       for e in cells) + " |")  # fmt: skip
     lines += ["", "Totals: " + ", ".join(
         f"{f['name']} holds in {sum(c['findings'][f['name']]['holds'] is True for c in atlas['cells'])}, fails in "
         f"{sum(c['findings'][f['name']]['holds'] is False for c in atlas['cells'])}" for f in atlas["findings"]) + "."]
@@ -228,6 +256,14 @@ def _markdown(atlas: dict[str, Any]) -> str:
                   f"({reused} finished earlier and reused); simulated time of all runs "
                   f"{atlas.get('simulated_s', 0) / 3600:.1f} h."]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def _task_updaters(atlas: dict[str, Any]) -> list[tuple[str, str]]:
+    """(task, updater) pairs with runs in any cell, in a stable order."""
+    from baselines.experiments.report import _sorted_updaters
+
+    pairs = {(t, u) for c in atlas["cells"] for t, per in c.get("safety_stops", {}).items() for u in per}
+    return [(t, u) for t in sorted({t for t, _ in pairs}) for u in _sorted_updaters(u for tt, u in pairs if tt == t)]
 
 
 def _figure(atlas: dict[str, Any], path: Path) -> None:
@@ -304,7 +340,9 @@ def _parser():
     p.add_argument("--out", type=Path, default=Path("reports/atlas"), help="output directory (default reports/atlas)")
     p.add_argument("--workers", type=int, default=None, help="worker processes or local Ray CPUs (default: all cores)")
     add_backend_arguments(p)
-    p.add_argument("--no-figures", action="store_true", help="skip atlas.png")
+    p.add_argument("--no-figures", action="store_true", help="skip atlas.png (and the pooled reports' figures)")
+    p.add_argument("--reports", action="store_true",
+                   help="also write each cell's comparison report pooled over its seeds, in OUT/reports/<cell>/")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
@@ -315,6 +353,23 @@ def _seeds(text: str) -> list[int]:
     except ValueError as exc:
         raise VFError(f"--seeds must be comma-separated integers >= 0, got {text!r}") from exc
     return seeds
+
+
+def _pooled_reports(cells, by_cell, rows, out: Path, protocol: Protocol, seeds: Sequence[int], figures: bool) -> None:
+    """Each cell's vf-report (Table I, Fig. 5-6 analogues, the findings) over all its seeds' runs."""
+    from baselines.experiments.report import write_report
+    from baselines.experiments.runner import report_settings
+
+    by_id = {r["run_id"]: r for r in rows}
+    for cell in cells:
+        cell_rows = [by_id[s.run_id] for s in by_cell[cell.id] if s.run_id in by_id]
+        if not cell_rows:
+            continue
+        _, settings = cell.spec_settings()
+        config = {"atlas_cell": cell.id, "protocol": protocol.__dict__, "seeds": list(seeds),
+                  "settings": report_settings(settings, protocol.tasks)}  # fmt: skip
+        write_report(cell_rows, out / "reports" / cell_directory(cell.id), protocol=protocol.name, seed=seeds[0],
+                     config=config, figures=figures, runs_dir=out / "runs", seeds=seeds)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -372,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
         atlas["run_wall_s"] = round(float(sum(r.get("wall_s", 0.0) for r in rows)), 1)  # summed over workers
         atlas["versions"] = _versions()
         write_atlas(atlas, args.out, figures=not args.no_figures)
+        if args.reports:
+            _pooled_reports(cells, by_cell, rows, args.out, protocol, seeds, not args.no_figures)
     except VFError as exc:
         print(f"vf-atlas: error: {exc}", file=sys.stderr)
         return 2

@@ -375,14 +375,30 @@ def _updater_handles(updaters: Sequence[str], rows: Sequence[dict[str, Any]] = (
     return [Line2D([], [], color=_COLOURS.get(upd, "grey"), lw=2, label=label(upd)) for upd in updaters]
 
 
-#: Where a drawn run ended in a safety stop: its last EE position, this marker in the updater's colour.
+#: Where a drawn run ended early: its last EE position, this marker in the updater's colour (X: a safety stop,
+#: square: another failure, the physics or the workspace).
 _STOP_MARKER = {"marker": "X", "ms": 11, "mec": "k", "mew": 0.8, "ls": "", "zorder": 5}
+_FAILURE_MARKER = {**_STOP_MARKER, "marker": "s", "ms": 8}
 
 
-def _stop_handle() -> Any:
+def _end_marker(row: dict[str, Any]) -> dict[str, Any] | None:
+    """The marker of a drawn run's end: a safety stop's, another failure's, or None (it ran its length)."""
+    if row.get("safety_stop"):
+        return _STOP_MARKER
+    return _FAILURE_MARKER if row.get("failure") else None
+
+
+def _end_handles(rows: Sequence[dict[str, Any]]) -> list:
+    """Legend entries for the end markers the drawn runs (the first of each updater) carry."""
     from matplotlib.lines import Line2D
 
-    return Line2D([], [], color="w", label="safety stop (the run's last EE position)", **_STOP_MARKER)
+    first: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        first.setdefault(r["updater"], r)
+    kinds = {id(m): m for m in (_end_marker(r) for r in first.values()) if m is not None}
+    labels = {id(_STOP_MARKER): "safety stop (the run's last EE position)",
+              id(_FAILURE_MARKER): "another failure: physics or workspace (the run's last EE position)"}  # fmt: skip
+    return [Line2D([], [], color="w", label=labels[k], **m) for k, m in kinds.items()]
 
 
 def _trace_style(upd: str) -> dict[str, Any]:
@@ -422,8 +438,8 @@ def _figure5(cr_rows, runs_dir: Path, rates, curve_name: str):
         seconds = max(seconds, float(t[-1]))
         c = _COLOURS.get(upd, "grey")
         ax_path.plot(x[:, 0], x[:, 1], color=c, lw=1, label=upd.upper())
-        if sel[0].get("safety_stop") and len(log["x"]):
-            ax_path.plot(*log["x"][-1, :2], color=c, **_STOP_MARKER)
+        if _end_marker(sel[0]) and len(log["x"]):
+            ax_path.plot(*log["x"][-1, :2], color=c, **_end_marker(sel[0]))
         inside = np.linalg.norm(x - goal, axis=1) < NEAR_EDS
         for ax in (ax_mod, ax_ang):
             _shade(ax, t, inside, color=c, alpha=0.15)
@@ -464,7 +480,7 @@ def _figure5(cr_rows, runs_dir: Path, rates, curve_name: str):
     _title(ax_tw, f"(f) time within 5, 10, 20 mm of the goal, mean per run\n(runs: {', '.join(n_runs)})")
     handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters, cr_rows),
                Line2D([], [], color="k", marker="+", ms=10, ls="", label="goal (the EDS)"),
-               *([_stop_handle()] if any(r.get("safety_stop") for r in cr_rows) else []),
+               *_end_handles(cr_rows),
                *(Patch(color=_COLOURS.get(upd, "grey"), alpha=0.15, label=f"{upd.upper()}: EE within "
                        f"{NEAR_EDS * 100:.0f} cm of the goal") for upd in updaters)]  # fmt: skip
     fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False)
@@ -488,8 +504,8 @@ def _figure6(tf_rows, runs_dir: Path, curve_name: str):
         first = load_log(runs_dir / f"{sel[0]['run_id']}.npz")
         c = _COLOURS.get(upd, "grey")
         ax_p.plot(first["x"][:, 1], first["x"][:, 2], color=c, lw=0.8, label=upd.upper())
-        if sel[0].get("safety_stop") and len(first["x"]):
-            ax_p.plot(*first["x"][-1, 1:], color=c, **_STOP_MARKER)
+        if _end_marker(sel[0]) and len(first["x"]):
+            ax_p.plot(*first["x"][-1, 1:], color=c, **_end_marker(sel[0]))
         forces[upd.upper()] = np.array([r["force_N"] for r in sel], dtype=float)
         holds[upd.upper()] = np.array([r["holding_force_N"] for r in sel], dtype=float)
         errors[upd.upper()] = np.array([r["error_cm"] for r in sel], dtype=float)
@@ -531,7 +547,7 @@ def _figure6(tf_rows, runs_dir: Path, curve_name: str):
     _boxes(ax_lb, lags, "(h) phase lag behind the EE, mean per run\n(> 0: the phase trails the EE)", "s*(x) - s [mm]")
     ax_lb.axhline(0.0, color="0.6", lw=0.8, zorder=1)
     handles = [Line2D([], [], color="k", lw=2, label=f"μ(s), {curve_name}"), *_updater_handles(updaters, tf_rows),
-               *([_stop_handle()] if any(r.get("safety_stop") for r in tf_rows) else [])]  # fmt: skip
+               *_end_handles(tf_rows)]  # fmt: skip
     fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False)
     return fig
 
@@ -705,15 +721,19 @@ def _side_by_side(summaries: dict[str, dict[str, Any]]) -> list[str]:
 
 
 def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: int, config: dict[str, Any],
-                 figures: bool = True) -> dict[str, Any]:  # fmt: skip
+                 figures: bool = True, runs_dir: Path | None = None,
+                 seeds: Sequence[int] | None = None) -> dict[str, Any]:  # fmt: skip
     """Write report.md, summary.json and (optionally) the figures under ``out``; return the summary.
 
     With runs of several operator kinds (scripted, ppo), each gets its own
     tables and figures; the top-level summary is the scripted one (or the
     only kind), and ``summary["operators"]`` holds one summary per kind.
+    ``runs_dir``: where the runs' logs are (default ``out/runs``); ``seeds``:
+    the population seeds the rows pool, if more than ``seed`` (the atlas's
+    pooled report of a cell; ``seed`` then seeds the bootstrap).
     """
     out = Path(out)
-    runs_dir = out / "runs"
+    runs_dir = out / "runs" if runs_dir is None else Path(runs_dir)
     if not rows:
         raise ValueError("no finished runs to report on")
     kinds = sorted({r.get("operator", "scripted") for r in rows}, key=lambda k: (k != "scripted", k))
@@ -729,6 +749,8 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
         summary["calibration"] = calibration(summary["operators"])
     if config.get("policies"):  # the learned users' policies: {task: {"directory", "digest"}}
         summary["policies"] = config["policies"]
+    if seeds:
+        summary["seeds"] = list(seeds)
     with atomic_write(out / "summary.json") as fh:
         json.dump(json_safe(summary), fh, indent=2, allow_nan=False)
     figure_names = []
@@ -743,7 +765,9 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
             if tf_rows:
                 figure_names.append((f"Fig. 6 analogue ({k})", f"fig6_target_following{suffix}.png"))
                 _savefig(_figure6(tf_rows, runs_dir, settings["curves"]["target_following"]), out / figure_names[-1][1])
-    lines = [f"# Phase-updater comparison — protocol `{protocol}`, seed {seed}", ""]
+    seeds_txt = (f"{len(seeds)} seeds ({min(seeds)}-{max(seeds)}) pooled" if seeds and len(seeds) > 1
+                 else f"seed {seeds[0] if seeds else seed}")  # fmt: skip
+    lines = [f"# Phase-updater comparison — protocol `{protocol}`, {seeds_txt}", ""]
     lines += [f"Simulated Panda under admittance guidance; operators: {', '.join(kinds)} (scripted: "
               "`baselines.scripted`; ppo: `baselines.ppo`), the same operators for every updater.", ""]  # fmt: skip
     lines += _settings_lines(settings)

@@ -130,7 +130,7 @@ def test_a_two_cell_sweep_writes_the_atlas(tmp_path):
     out = tmp_path / "atlas"
     code = atlas.main(["--axis", "reference=relative,static", "--seeds", "0", "--users", "2", "--duration", "1",
                        "--tasks", "target_following", "--updaters", "lqt,vm,gc", "--out", str(out), "--workers", "1",
-                       "--no-progress"])  # fmt: skip
+                       "--no-progress", "--reports"])  # fmt: skip
     assert code == 0
     data = json.loads((out / "atlas.json").read_text())
     assert [c["id"] for c in data["cells"]] == ["reference=relative", "reference=static"]
@@ -141,7 +141,15 @@ def test_a_two_cell_sweep_writes_the_atlas(tmp_path):
         assert cell["findings"]["error_vs_gc"]["links"][1]["n_runs"] == [2, 2]
         error = cell["findings"]["error_vs_gc"]
         assert error["holds"] is None and error["effect"] is None and error["weakest_link"] == "GN/GC error_cm"
+        stops = cell["safety_stops"]["target_following"]
+        assert set(stops) == {"lqt", "vm", "gc"} and all(e["n_runs"] == 2 for e in stops.values())
     assert (out / "atlas.png").stat().st_size > 1000 and "| reference=static |" in (out / "atlas.md").read_text()
+    assert "Safety stops" in (out / "atlas.md").read_text()
+    for name in ("reference-relative", "reference-static"):  # each cell's report, pooled over its seeds
+        pooled = out / "reports" / name
+        summary = json.loads((pooled / "summary.json").read_text())
+        assert summary["seeds"] == [0] and set(summary["target_following"]) == {"lqt", "vm", "gc"}
+        assert (pooled / "fig6_target_following.png").is_file() and "seed 0" in (pooled / "report.md").read_text()
 
 
 def test_the_cli_reports_bad_input_in_one_line(capsys):

@@ -280,15 +280,19 @@ def test_a_safety_stop_is_counted_in_the_legend_and_marked_where_the_run_ended(t
         _write_log(runs_dir, f"cr-{upd}", **log)
         rows.append({"run_id": f"cr-{upd}", "task": "center_reaching", "updater": upd, "user": 0,
                      "time_within_5mm_s": 0.1, "time_within_10mm_s": 0.2, "time_within_20mm_s": 0.4,
-                     "safety_stop": "joint_velocity" if upd == "gn" else ""})  # fmt: skip
+                     "safety_stop": "joint_velocity" if upd == "gn" else "",
+                     "failure": "safety stop: ..." if upd == "gn" else "physics diverged (non-finite state)"})  # fmt: skip
         mod, ang, near, _ = report._pooled_rates([rows[-1]], runs_dir)
         rates[upd] = (mod, ang, near)
     fig = _drawn(report._figure5(rows, runs_dir, rates, "demonstrated_arc"))
     labels = [t.get_text() for legend in fig.legends for t in legend.get_texts()]
     assert "GN (1 of 1 runs: safety stop)" in labels and "LQT" in labels
     assert any(label.startswith("safety stop") for label in labels)
+    assert any(label.startswith("another failure") for label in labels)
     path = _panels(fig)[0]
     marks = [line for line in path.get_lines() if line.get_marker() == "X"]
     assert len(marks) == 1 and to_hex(marks[0].get_color()) == to_hex(report._COLOURS["gn"])
+    squares = [line for line in path.get_lines() if line.get_marker() == "s"]  # the LQT's run ended otherwise
+    assert len(squares) == 1 and to_hex(squares[0].get_color()) == to_hex(report._COLOURS["lqt"])
     end = _reaching_log("gn")["x"][int(2.0 / DT) - 1]
     np.testing.assert_allclose(np.r_[marks[0].get_xdata(), marks[0].get_ydata()], end[:2], atol=1e-9)

@@ -258,9 +258,10 @@ class VirtualFixtureEnv(gym.Env):
       Panda's safety limits (``safety="panda"``): a run that crosses one ends
       in a safety stop (docs/design.md §7.2); the measurement model adds the
       sampling jitter of the updater's x fitted to a real Panda's recordings
-      (:class:`~vf_envs.sim.sensors.SensorNoise`, §7.5).
+      (:class:`~vf_envs.sim.sensors.SensorNoise`, §7.5); in target following
+      the LQT holds x over its window, as Algorithm 1 is printed (§7.1).
       ``vf_envs/<Task>-v0`` stays registered with ``reference="relative",
-      safety="off"`` and no jitter.
+      safety="off"``, no jitter and target following's predicted x.
     * v0: initial release. Since: the relative admittance form and the
       measurement model by default (``reference="static"`` and
       ``sensor_noise=False`` give the earlier behaviour); the
