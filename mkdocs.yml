@@ -39,6 +39,7 @@ nav:
       - vf_envs.phase: api/phase.md
       - vf_envs.curves: api/curves.md
       - vf_envs.control: api/control.md
+      - vf_envs.sim: api/sim.md
       - vf_envs.metrics: api/metrics.md
       - vf_envs.testing: api/testing.md
       - baselines: api/baselines.md

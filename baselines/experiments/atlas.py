@@ -233,8 +233,11 @@ def _markdown(atlas: dict[str, Any]) -> str:
         entries = []
         for f in atlas["findings"]:
             r = cell["findings"][f["name"]]
-            if r["effect"] is None:
+            if r["effect"] is None and r["holds"] is None:
                 entries.append(f"n/a ({r['weakest_link']} not measurable)")
+                continue
+            if r["effect"] is None:  # a side's statistic is 0: the ratio is infinite (or 0), and decided
+                entries.append(f"{_verdict(r['holds'])}, not finite ({r['weakest_link']}: a side's statistic is 0)")
                 continue
             ci = "" if r["ci_low"] is None else f" [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
             entries.append(f"{_verdict(r['holds'])} {r['effect']:.3g}{ci} ({r['weakest_link']})")
@@ -368,7 +371,8 @@ def _pooled_reports(cells, by_cell, rows, out: Path, protocol: Protocol, seeds: 
         _, settings = cell.spec_settings()
         config = {"atlas_cell": cell.id, "protocol": protocol.__dict__, "seeds": list(seeds),
                   "settings": report_settings(settings, protocol.tasks)}  # fmt: skip
-        write_report(cell_rows, out / "reports" / cell_directory(cell.id), protocol=protocol.name, seed=seeds[0],
+        # The bootstrap seeded as summarize_atlas's: the report's verdicts are the atlas's.
+        write_report(cell_rows, out / "reports" / cell_directory(cell.id), protocol=protocol.name, seed=0,
                      config=config, figures=figures, runs_dir=out / "runs", seeds=seeds)  # fmt: skip
 
 

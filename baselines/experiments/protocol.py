@@ -47,8 +47,16 @@ SETTINGS: dict[str, tuple[str, ...]] = {
     "lqt_dt": ("0.01", "0.005", "0.002", "0.001"),
     "lqt_weights": ("paper", "x0.25", "x0.5", "x2", "x4"),
 }
+def _guides(updater: str) -> bool:
+    """Whether ``updater`` guides the robot (a fixture); the admittance form means nothing to one that does not."""
+    from vf_envs.phase.registry import get_updater_class
+
+    return bool(get_updater_class(updater).guides)
+
+
 #: Settings that only concern some updaters or tasks (left out of the other runs' ids).
-_APPLIES = {"lqt_x_prediction": lambda spec: spec.updater == "lqt",
+_APPLIES = {"reference": lambda spec: _guides(spec.updater),
+            "lqt_x_prediction": lambda spec: spec.updater == "lqt",
             "reaching_goal": lambda spec: spec.task == "center_reaching",
             "lqt_dt": lambda spec: spec.updater == "lqt",
             "lqt_weights": lambda spec: spec.updater == "lqt"}  # fmt: skip

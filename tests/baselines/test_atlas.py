@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines.experiments import atlas
-from baselines.experiments.atlas import AXES, load_grid, parse_axis, plan
+from baselines.experiments.atlas import AXES, cell_directory, load_grid, parse_axis, plan
 from baselines.experiments.findings import FINDINGS, Finding, Link, RatioOfSums, RowMean, evaluate, find
 from baselines.experiments.protocol import PROTOCOLS
 from vf_envs import VFError
@@ -149,6 +149,9 @@ def test_a_two_cell_sweep_writes_the_atlas(tmp_path):
         pooled = out / "reports" / name
         summary = json.loads((pooled / "summary.json").read_text())
         assert summary["seeds"] == [0] and set(summary["target_following"]) == {"lqt", "vm", "gc"}
+        cell = next(c for c in data["cells"] if cell_directory(c["id"]) == name)
+        for finding in summary["findings"]:  # the same verdicts as the atlas's
+            assert finding["ci_low"] == cell["findings"][finding["name"]]["ci_low"]
         assert (pooled / "fig6_target_following.png").is_file() and "seed 0" in (pooled / "report.md").read_text()
 
 
@@ -158,3 +161,16 @@ def test_the_cli_reports_bad_input_in_one_line(capsys):
     assert atlas.main(["--axis", "reference=static", "--axis", "reference=relative"]) == 2
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(err) == 3 and all(line.startswith("vf-atlas: error:") for line in err)
+
+
+def test_a_side_that_never_reaches_is_decided_and_said_to_be_infinite():
+    """GN's runs all reach, none within 1 cm: LQT/GN is infinite, and "more often" holds; the atlas says so."""
+    finding = find("lqt_reaches_more")
+    rows = [{"task": "center_reaching", "updater": "lqt", "reaches_within_1cm": w, "reaches": 4} for w in (3, 4, 3)]
+    rows += [{"task": "center_reaching", "updater": "gn", "reaches_within_1cm": 0, "reaches": 1} for _ in range(3)]
+    r = evaluate(finding, rows, ".")
+    assert r["holds"] is True and r["effect"] is None
+    cell = {"id": "reference=relative", "n_runs": 6, "n_failed": 3, "findings": {finding.name: r}}
+    text = atlas._markdown({"protocol": {"name": "paper"}, "seeds": [0], "backend": "local", "cells": [cell],
+                            "findings": [{"name": finding.name, "claim": finding.claim}]})  # fmt: skip
+    assert "holds, not finite" in text and "n/a" not in text

@@ -171,6 +171,8 @@ def test_run_ids_name_every_setting_that_is_not_the_default():
     gn = RunSpec(updater="gn", lqt_x_prediction="hold", lqt_dt="0.001", **base)
     assert gn.run_id == RunSpec(updater="gn", **base).run_id
     assert gn.canonical() == RunSpec(updater="gn", **base)  # and its row records the defaults, as its id does
+    # Without a fixture the admittance form is no setting: GC's run is one run in both forms.
+    assert RunSpec(updater="gc", reference="relative", **base).run_id == RunSpec(updater="gc", **base).run_id
     assert lqt.canonical() is lqt
     with pytest.raises(ValueError, match="reference must be one of static, relative"):
         RunSpec(updater="gn", reference="moving", **base)
