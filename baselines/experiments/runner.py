@@ -24,6 +24,7 @@ import logging
 import math
 import multiprocessing
 import os
+import re
 import time
 import zipfile
 from collections.abc import Callable, Sequence
@@ -45,7 +46,7 @@ from vf_envs._io import atomic_write, json_safe
 from vf_envs.curves import library
 from vf_envs.envs.task_metrics import DSJ_WINDOW, NEAR_EDS, NEAR_RADII_MM, REACHED, reach_minima  # re-exported
 from vf_envs.envs.tasks import make_task
-from vf_envs.registration import env_id
+from vf_envs.registration import ENV_VERSION, env_id
 
 _log = logging.getLogger(__name__)
 
@@ -396,19 +397,27 @@ def _ray_task(spec: RunSpec, population_seed: int, n_users: int, modules: Sequen
     return execute_run(spec, population_seed, n_users)
 
 
+#: The ids of this version's runs (RunSpec.run_id: "...-<duration>s-v<ENV_VERSION>[-settings]").
+_CURRENT_RUN = re.compile(rf"-[0-9.e+]+s-v{ENV_VERSION}(-|$)")
+
+
 def load_results(out: str | os.PathLike[str], heal: bool = False) -> list[dict[str, Any]]:
     """Rows of every whole run under ``out/runs`` (:func:`check_run`), sorted by run id.
 
     ``heal``: move a damaged run's files aside (``<run>.json.corrupt``,
     ``<run>.npz.corrupt``, kept for inspection) and say so in one line on
     stderr; the sweep then redoes it. Without ``heal`` damaged runs are
-    left where they are and skipped.
+    left where they are and skipped. Runs of an earlier version of the envs
+    (their ids lack ``-v<ENV_VERSION>``) are neither read nor healed.
     """
     runs_dir = Path(out) / "runs"
     if not runs_dir.is_dir():
         return []
-    rows = []
+    rows, earlier = [], 0
     for path in sorted(runs_dir.glob("*.json")):
+        if not _CURRENT_RUN.search(path.stem):  # a run of an earlier version of the envs: not ours to heal
+            earlier += 1
+            continue
         row, problem = check_run(path)
         if row is not None:
             rows.append(row)
@@ -417,6 +426,9 @@ def load_results(out: str | os.PathLike[str], heal: bool = False) -> list[dict[s
                 if part.exists():
                     os.replace(part, part.with_name(part.name + ".corrupt"))
             _log.warning("run %s was damaged (%s); moved aside as *.corrupt and redone", path.stem, problem)
+    if earlier and heal:
+        _log.warning("%d run(s) in %s are of an earlier version of the envs (no -v%d in their id); left as they are",
+                     earlier, runs_dir, ENV_VERSION)  # fmt: skip
     return sorted(rows, key=lambda r: r["run_id"])
 
 

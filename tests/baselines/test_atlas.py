@@ -118,7 +118,7 @@ def test_cells_have_their_own_runs_and_share_the_same_simulation_once():
                                      "reference=static,lqt_dt=0.01", "reference=static,lqt_dt=0.001"]  # fmt: skip
     per_cell = {cid: {s.run_id for s in v} for cid, v in by_cell.items()}
     a, b = per_cell["reference=relative,lqt_dt=0.01"], per_cell["reference=static,lqt_dt=0.01"]
-    assert not a & b  # the admittance form changes every run
+    assert a & b == {r for r in a if "-gc-" in r}  # the admittance form changes every run with a fixture
     c = per_cell["reference=relative,lqt_dt=0.001"]
     assert {r for r in a & c} == {r for r in a if "-lqt-" not in r}  # an LQT setting leaves the other runs alike
     assert len(specs) == len(set().union(*per_cell.values()))

@@ -105,3 +105,19 @@ def test_vf_report_shows_the_librarys_warning_with_its_name(tmp_path):
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert f"vf-report: run {victim.stem} was damaged" in done.stderr
+
+
+def test_runs_of_an_earlier_version_are_left_as_they_are(tmp_path, caplog):
+    """A results directory from before -v1: its runs (ids without -v1, rows without safety_stop) are not ours."""
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    old = "target_following-gn-scripted-u00-dominant-r0-s1-50s"
+    (runs / f"{old}.json").write_text(json.dumps({"run_id": old, "error_cm": 1.0}))
+    (runs / f"{old}.npz").write_bytes(b"an earlier version's log")
+    damaged = "target_following-gn-scripted-u00-dominant-r0-s1-50s-v1"
+    (runs / f"{damaged}.json").write_text(json.dumps({"run_id": damaged}))
+    with caplog.at_level(logging.WARNING, logger="baselines.experiments.runner"):
+        assert load_results(tmp_path, heal=True) == []
+    assert (runs / f"{old}.json").is_file() and (runs / f"{old}.npz").is_file()  # untouched
+    assert (runs / f"{damaged}.json.corrupt").is_file()  # this version's damaged run is moved aside
+    assert any("earlier version" in r.getMessage() for r in caplog.records)
