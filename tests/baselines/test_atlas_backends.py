@@ -58,9 +58,9 @@ def test_a_killed_atlas_resumes_on_the_other_backend_without_redoing_runs(tmp_pa
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     kept = {p.name: p.read_bytes() for p in (out / "runs").glob("*.json")}
-    assert 3 <= len(kept) < 16 and not (out / "atlas.json").exists()
+    assert 3 <= len(kept) < 12 and not (out / "atlas.json").exists()
     assert atlas.main([*args, "--out", str(out), "--backend", "ray", "--workers", "2"]) == 0
     after = {p.name: p.read_bytes() for p in (out / "runs").glob("*.json")}
-    assert len(after) == 16  # 2 cells x 2 seeds x 2 users x 2 updaters
+    assert len(after) == 12  # 2 seeds x 2 users x (GN in each of the 2 cells + GC, whose runs the forms share)
     assert all(after[name] == row for name, row in kept.items())  # finished runs were not redone
-    assert json.loads((out / "atlas.json").read_text())["runs"] == 16
+    assert json.loads((out / "atlas.json").read_text())["runs"] == 12

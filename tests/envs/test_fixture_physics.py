@@ -174,3 +174,31 @@ def test_relative_form_feeds_eq_4_the_low_passed_sdot_and_sddot(bend):
     # s̈ unfiltered (ṡ filtered) gives a different acceleration command: the check can tell them apart.
     wrong = _replay(rec, bend, adm, x0, sdot=sd_f, sddot=rec["sddot"])
     assert np.abs(wrong[:, 2] - rec["mu_hat_acc"]).max() > 1e-3
+
+
+@pytest.mark.parametrize("updater", ["gn", "lqt"])
+def test_between_updates_the_env_extrapolates_with_the_updaters_model(updater):
+    """Updates every 2 ms at a 1 ms control tick: the phase of each tick between is the last update's state
+    extrapolated 1 ms, s̈ held (GN, eq. 7's updater) or the LQT's jerk held -- the kernels of vf_envs.phase.kernels
+    checked through the env against their closed forms."""
+    env = gym.make("vf_envs/TargetFollowing-v1", updater=updater, updater_dt=0.002, record=True)
+    env.reset(seed=1)
+    for a in [[0.3, 0.2, 0.0], [0.2, 0.4, 0.1], [0.1, -0.3, 0.0], [0.4, 0.1, 0.0]] * 4:
+        env.step(np.array(a))
+    rec = env.unwrapped.recording()
+    s, sd, sdd = rec["s"], rec["sdot"], rec["sddot"]
+    tau, length = 0.001, env.unwrapped.curve.length
+    at, between = slice(0, -1, 2), slice(1, None, 2)  # the update ticks, the ticks 1 ms after them
+    if updater == "gn":
+        jerk = np.zeros_like(s[at])
+    else:  # the held jerk is what moves s̈ across the millisecond
+        jerk = (sdd[between] - sdd[at]) / tau
+        assert np.abs(jerk).max() > 0.0
+    inside = (s[between] > 0.0) & (s[between] < length)  # the end rule does not apply
+    assert inside.mean() > 0.5 and np.abs(sd[at]).max() > 0.01  # the phase moves, off the ends
+    expected_s = s[at] + tau * (sd[at] + tau * (0.5 * sdd[at] + tau * jerk / 6.0))
+    expected_sd = sd[at] + tau * (sdd[at] + 0.5 * tau * jerk)
+    np.testing.assert_allclose(s[between][inside], expected_s[inside], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sd[between][inside], expected_sd[inside], rtol=0, atol=1e-9)
+    if updater == "gn":
+        np.testing.assert_array_equal(sdd[between], sdd[at])

@@ -6,8 +6,9 @@ import pytest
 
 import vf_envs  # noqa: F401
 from vf_envs.envs import _ticks
-from vf_envs.envs.vf_env import _loop_modes
+from vf_envs.errors import VFError
 from vf_envs.phase import GaussNewtonUpdater, PhaseState, builtin_updaters, make_updater, register_updater
+from vf_envs.phase.kernels import K_EXACT_INPUT
 
 
 @register_updater("test_gn_holding")
@@ -21,13 +22,18 @@ class HoldingGaussNewton(GaussNewtonUpdater):
         return self.state
 
 
+def _loop_modes(updater):
+    return updater.compiled_kernels()
+
+
 def test_the_loop_modes_of_the_builtin_updaters():
     kernels, props = _ticks.KERNELS, _ticks.PROPAGATIONS
     assert _loop_modes(make_updater("gn"))[:2] == (kernels["gn"], props["acceleration"])
     assert _loop_modes(make_updater("vm"))[:2] == (kernels["vm"], props["acceleration"])
     assert _loop_modes(make_updater("gc"))[0] == kernels["none"]
-    assert _loop_modes(make_updater("lqt"))[:2] == (kernels["python"], props["jerk_exact"])
-    assert _loop_modes(make_updater("lqt", input_matrix="paper"))[1] == props["jerk_paper"]
+    assert _loop_modes(make_updater("lqt"))[:2] == (kernels["python"], props["jerk"])
+    assert _loop_modes(make_updater("lqt"))[2][K_EXACT_INPUT] == 1.0
+    assert _loop_modes(make_updater("lqt", input_matrix="paper"))[2][K_EXACT_INPUT] == 0.0
     assert _loop_modes(make_updater("exact"))[:2] == (kernels["python"], props["acceleration"])
     assert _loop_modes(make_updater("test_gn_holding"))[:2] == (kernels["gn"], props["python"])
 
@@ -112,3 +118,52 @@ def test_the_compiled_loop_is_the_object_path(updater, form, action_mode, noise)
     got = np.c_[rec["x_true"], rec["x"], rec["force"], rec["hand_force"], rec["s"], rec["mu_hat"]]
     assert np.ptp(got[:, 0:3], axis=0).max() > 1e-5  # the arm moved: the comparison is not of a robot at rest
     np.testing.assert_array_equal(got, expected)
+
+
+@register_updater("test_gn_as_is")
+class GaussNewtonAsIs(GaussNewtonUpdater):
+    """GN under another name, overriding nothing: its advance is GN's, so its kernel is GN's."""
+
+
+@register_updater("test_gn_counted")
+class GaussNewtonCounted(GaussNewtonUpdater):
+    """GN's advance, rewritten in Python (it counts its calls): the loop must call it."""
+
+    calls = 0
+
+    def advance(self, x, xdot):
+        type(self).calls += 1
+        return super().advance(x, xdot)
+
+
+def _gn_rollout(updater):
+    env = gym.make("vf_envs/TargetFollowing-v1", updater=updater, record=True)
+    env.reset(seed=2)
+    for a in ([0.3, 0.2, 0.0], [-0.1, 0.4, 0.1], [0.2, -0.3, 0.0]):
+        env.step(np.array(a))
+    rec = env.unwrapped.recording()
+    return np.c_[rec["s"], rec["sdot"], rec["x_true"], rec["force"]]
+
+
+def test_a_subclass_runs_the_kernel_of_the_advance_it_has():
+    """Declared kernels follow the method: a subclass that overrides nothing runs GN's compiled kernel, one that
+    overrides ``advance`` runs its Python at every update -- and both step exactly as GN does (one kernel)."""
+    kernels = _ticks.KERNELS
+    assert make_updater("test_gn_as_is").compiled_kernels()[0] == kernels["gn"]
+    assert make_updater("test_gn_counted").compiled_kernels()[0] == kernels["python"]
+    reference = _gn_rollout("gn")
+    np.testing.assert_array_equal(_gn_rollout("test_gn_as_is"), reference)
+    GaussNewtonCounted.calls = 0
+    np.testing.assert_array_equal(_gn_rollout("test_gn_counted"), reference)
+    assert GaussNewtonCounted.calls == 3 * 20  # one call per update, every 1 ms of the three 20 ms steps
+
+
+def test_an_undeclared_kernel_name_is_refused():
+    class Claims(GaussNewtonUpdater):
+        advance_kernel = "newton"
+
+        def advance(self, x, xdot):
+            return super().advance(x, xdot)
+
+    with pytest.raises(VFError, match=r"advance_kernel='newton' is not one of \['gn', 'none', 'python', 'vm'\]"):
+        Claims().compiled_kernels()

@@ -74,3 +74,22 @@ def test_rates_are_backward_differences(circle):
     assert a.sdot == pytest.approx((a.s - s0) / 0.002, rel=1e-12)
     assert b.sdot == pytest.approx((b.s - a.s) / 0.002, rel=1e-12)
     assert b.sddot == pytest.approx((b.sdot - a.sdot) / 0.002, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["gn", "vm"])
+def test_propagate_holds_the_acceleration_and_stops_at_the_end(line, name):
+    """The base class's model between updates (vf_envs.phase.kernels.propagate): s̈ held, the end rule applied."""
+    upd = make_updater(name)
+    upd.reset(line, 0.1)
+    for x in (0.1005, 0.1015, 0.103):  # an accelerating hand along the line
+        upd.update(np.array([x, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    st = upd.state
+    assert st.sdot > 0.1 and abs(st.sddot) > 1.0
+    tau = 0.0007
+    p = upd.propagate(tau)
+    assert p.s == pytest.approx(st.s + st.sdot * tau + 0.5 * st.sddot * tau**2, rel=0, abs=1e-15)
+    assert p.sdot == pytest.approx(st.sdot + st.sddot * tau, rel=0, abs=1e-13)
+    assert p.sddot == st.sddot
+    far = upd.propagate(10.0)  # long past the end of the line
+    assert (far.s, far.sdot, far.sddot) == (line.length, min(st.sdot + st.sddot * 10.0, 0.0), min(st.sddot, 0.0))
+    assert upd.state == st  # propagation is not stored

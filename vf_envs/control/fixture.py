@@ -85,7 +85,7 @@ class FixtureController:
         #: The joint torques of the last tick [N m].
         self.tau = np.zeros(self.torque_limits.shape[0])
         self._phase = np.zeros(3)
-        #: ṡ, s̈ after the low-pass (the filter's state; the env's compiled loop advances it in place).
+        #: ṡ, s̈ after the low-pass (the filter's state, advanced in place by :func:`fixture_tick`).
         self._rates = np.zeros(2)
         self.rotation = np.eye(3)
 
@@ -112,17 +112,11 @@ class FixtureController:
         self.mu[:] = self.curve.position(s0)
         self.tau[:] = 0.0
 
-    def reference_rates(self, sdot: float, sddot: float) -> tuple[float, float]:
-        """ṡ, s̈ as eq. 4 sees them: low-passed in the relative form (when a cutoff is set), else as given."""
-        if not self._relative or self.reference_cutoff is None:
-            return sdot, sddot
-        rates, alpha = self._rates, self._alpha
-        rates[0] += alpha * (sdot - rates[0])
-        rates[1] += alpha * (sddot - rates[1])
-        return rates[0], rates[1]
-
     def tick(self, phase, force, x, jac, jminv, bias, jac_com, weight, q, qd, rot) -> np.ndarray:
         """Torques for one control tick (:attr:`tau`, updated in place and returned).
+
+        The env's compiled loop runs the same function
+        (:func:`vf_envs.control.loop.fixture_tick`) with this controller's state.
 
         Args:
             phase: the updater's (s, ṡ, s̈) (a PhaseState or a sequence).
@@ -137,17 +131,17 @@ class FixtureController:
             qd: measured joint velocities (n,).
             rot: EE rotation (3, 3).
         """
-        if not self.guides:  # gravity compensation: the robot's own bias torques
-            robot_bias = bias if not weight.any() else bias + jac_com.T @ weight
-            np.clip(robot_bias, -self.torque_limits, self.torque_limits, out=self.tau)
-            return self.tau
-        s, sdot, sddot = (phase.s, phase.sdot, phase.sddot) if hasattr(phase, "sdot") else phase
-        sdot, sddot = self.reference_rates(sdot, sddot)
         buf = self._phase
-        buf[0], buf[1], buf[2] = s, sdot, sddot
+        if self.guides:
+            buf[0], buf[1], buf[2] = (phase.s, phase.sdot, phase.sddot) if hasattr(phase, "sdot") else phase
         seg = self.curve.segments
         ad, bd, mbk = self._matrices
-        fixture_tick(self._relative, seg.breaks, seg.c0, seg.c1, seg.c2, buf, force, ad, bd, mbk,
-                     self.admittance.state, self.mu, jac, jminv, bias, jac_com, weight, q, qd, x, rot,
-                     self.rotation, self.home, self._gain_array, self.torque_limits, self.tau)  # fmt: skip
+        fixture_tick(self.guides, self._relative, self.reference_cutoff is not None, self._alpha, self._rates,
+                     seg.breaks, seg.c0, seg.c1, seg.c2, buf, force, ad, bd, mbk, self.admittance.state, self.mu, jac,
+                     jminv, bias, jac_com, weight, q, qd, x, rot, self.rotation, self.home, self._gain_array,
+                     self.torque_limits, self.tau)  # fmt: skip
         return self.tau
+
+    def loop_arguments(self) -> tuple:
+        """(guides, relative, filtered, alpha, the filter's state): the fixture's flags for the compiled loop."""
+        return self.guides, self._relative, self.reference_cutoff is not None, self._alpha, self._rates

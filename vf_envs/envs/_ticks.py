@@ -6,8 +6,8 @@ this order: ``mj_step1``; the EE Jacobian (``mj_jacSite``) and J M⁻¹
 (:mod:`vf_envs.sim.sensors`); at a control tick the F/T reading with its
 noise, the phase (the updater's compiled kernel, or its model's propagation
 between updates), the hand-weight correction (``mj_jacBodyCom``) and the
-fixture controller's tick (:func:`vf_envs.control.loop.fixture_tick`, or the
-bias torques under "gc"); the operator's hand and its wrench on the handle;
+fixture controller's tick (:func:`vf_envs.control.loop.fixture_tick`, which
+under "gc" commands the bias torques); the operator's hand and its wrench on the handle;
 ``mj_step2``; the record. MuJoCo's C functions are called through
 :mod:`vf_envs.sim.mjc`.
 
@@ -18,9 +18,13 @@ the updater in Python and resumes the same tick (``resume=True``). An updater
 whose ``propagate`` the loop does not know makes it return with
 :data:`NEEDS_PROPAGATE` at every control tick between updates.
 
-The arithmetic is that of the object API (:class:`~vf_envs.control.FixtureController`,
-:class:`~vf_envs.sim.robot.PandaSim`, ...), operation for operation, so a
-step equals it bit for bit on one machine (``tests/envs/test_tick_loop.py``).
+The phase (:mod:`vf_envs.phase.kernels`) and the fixture's tick
+(:func:`~vf_envs.control.loop.fixture_tick`) are the functions the object API
+calls (:class:`~vf_envs.phase.PhaseUpdater`,
+:class:`~vf_envs.control.FixtureController`); the sensors, the hand and the
+physics are written operation for operation as :class:`~vf_envs.sim.robot.PandaSim`
+and its collaborators, so a step equals the object API bit for bit on one
+machine (``tests/envs/test_tick_loop.py``).
 """
 
 from __future__ import annotations
@@ -31,19 +35,19 @@ import numpy as np
 from vf_envs.control.hand import _step as hand_step
 from vf_envs.control.hand import _wrench as hand_wrench
 from vf_envs.control.loop import fixture_tick
-from vf_envs.curves._kernels import eval_point
-from vf_envs.phase.gauss_newton import gauss_newton_step
+from vf_envs.phase import kernels as pk
+from vf_envs.phase.kernels import N_PHASE, P_CUR_S, P_CUR_SD, P_CUR_SDD, P_JERK, P_RESIDUAL, P_S, P_SD, P_SDD
 from vf_envs.sim.mjc import mj_jacBodyCom, mj_jacSite, mj_solveM, mj_step1, mj_step2
 from vf_envs.sim.robot import _ft_force
 from vf_envs.sim.safety import check_limits
 from vf_envs.sim.sensors import _measure
 
-__all__ = ["DONE", "KERNELS", "NEEDS_PROPAGATE", "NEEDS_UPDATE", "NON_FINITE", "PROPAGATIONS", "SAFETY_STOP", "run_ticks"]
+__all__ = ["DONE", "KERNELS", "NEEDS_PROPAGATE", "NEEDS_UPDATE", "NON_FINITE", "N_PHASE", "P_CUR_S", "P_CUR_SD",
+           "P_CUR_SDD", "P_JERK", "P_RESIDUAL", "P_S", "P_SD", "P_SDD", "PROPAGATIONS", "SAFETY_STOP", "run_ticks"]
 
-#: Compiled phase kernels: none (Python), Gauss-Newton (eq. 7), virtual mechanism (eq. 20), no phase ("gc").
-KERNELS = {"python": 0, "gn": 1, "vm": 2, "none": 3}
-#: Propagation between updates: s̈ held (the base class), jerk held (LQT, "exact" or "paper" B), in Python.
-PROPAGATIONS = {"acceleration": 0, "jerk_exact": 1, "jerk_paper": 2, "python": 3}
+#: The phase kernels (:mod:`vf_envs.phase.kernels`): of ``advance``, of ``propagate``.
+KERNELS, PROPAGATIONS = pk.ADVANCE_KERNELS, pk.PROPAGATE_KERNELS
+_ADVANCE_PYTHON, _PROPAGATE_PYTHON = KERNELS["python"], PROPAGATIONS["python"]
 #: Return status of :func:`run_ticks`.
 DONE, NEEDS_UPDATE, NEEDS_PROPAGATE, NON_FINITE, SAFETY_STOP = 0, 1, 2, 3, 4
 
@@ -56,67 +60,10 @@ N_INTS = 18
 R_CONTROL_DT, R_UPDATER_DT, R_ALPHA, R_LENGTH, R_TOL, R_ENC_RES, R_ENC_ALPHA, R_PHYSICS_DT = range(8)
 R_HAND_W, R_HAND_K, R_HAND_B, R_MAX_FORCE, R_MAX_RATE = range(8, 13)
 N_REALS = 13
-# Slots of ``phase`` (float64): the updater's state (s, ṡ, s̈), its held jerk, the phase in use, the residual.
-P_S, P_SD, P_SDD, P_JERK, P_CUR_S, P_CUR_SD, P_CUR_SDD, P_RESIDUAL = range(8)
-N_PHASE = 8
+# ``phase`` (float64, N_PHASE): the layout of vf_envs.phase.kernels (P_S ... P_RESIDUAL).
 # Rows of the record ``rec[k, row]`` (3,) each; the phase goes in row REC_PHASE.
 REC_X, REC_XDOT, REC_X_TRUE, REC_FORCE, REC_HAND, REC_MU, REC_MU_HAT, REC_MU_HAT_ACC, REC_TARGET, REC_PHASE = range(10)
 N_REC = 10
-
-
-@nb.njit(cache=True, nogil=True)
-def _clamp_phase(phase, s, sdot, sddot, length, first):  # pragma: no cover - compiled
-    """The base class's end rule (``PhaseUpdater._clamped``) into phase[first:first + 3]; False if not finite."""
-    if not (np.isfinite(s) and np.isfinite(sdot) and np.isfinite(sddot)):
-        return False
-    if s <= 0.0:
-        s, sdot, sddot = 0.0, max(sdot, 0.0), max(sddot, 0.0)
-    elif s >= length:
-        s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)
-    phase[first] = s
-    phase[first + 1] = sdot
-    phase[first + 2] = sddot
-    return True
-
-
-@nb.njit(cache=True, nogil=True)
-def _update(kernel, breaks, c0, c1, c2, kparams, phase, x, xd, dt, length, buf):  # pragma: no cover - compiled
-    """One compiled update of the updater's state phase[0:3] (GN as GaussNewtonUpdater.advance, VM as eq. 20)."""
-    s, sd = phase[P_S], phase[P_SD]
-    if kernel == 1:  # Gauss-Newton
-        step, residual = gauss_newton_step(breaks, c0, c1, c2, s, x)
-        s_new = min(max(s + step, 0.0), length)
-        sdot = (s_new - s) / dt
-        sddot = (sdot - sd) / dt
-    else:  # virtual mechanism, as VirtualMechanismUpdater.advance (the same numpy expressions)
-        eval_point(breaks, c0, c1, c2, s, buf)
-        mu, d1 = buf[0], buf[1]
-        k, b = kparams[:3], kparams[3:6]
-        sdot = np.dot(d1, k * (x - mu) + b * xd) / np.dot(d1, b * d1)
-        residual = abs(np.dot(d1, k * (x - mu) + b * (xd - d1 * sdot)))
-        s_new = s + sdot * dt
-        sddot = (sdot - sd) / dt
-    phase[P_RESIDUAL] = residual
-    return _clamp_phase(phase, s_new, sdot, sddot, length, P_S)
-
-
-@nb.njit(cache=True, nogil=True)
-def _propagate(model, phase, tau, length):  # pragma: no cover - compiled
-    """The phase ``tau`` after the last update into phase[4:7] (PhaseUpdater.propagate / LQTUpdater.propagate)."""
-    s, sd, sdd, j = phase[P_S], phase[P_SD], phase[P_SDD], phase[P_JERK]
-    if model == 1:  # jerk held, exact input matrix
-        s_new = s + tau * (sd + tau * (0.5 * sdd + tau * j / 6.0))
-        sd_new = sd + tau * (sdd + 0.5 * tau * j)
-        sdd_new = sdd + tau * j
-    elif model == 2:  # jerk held, the paper's B
-        s_new = s + tau * (sd + 0.5 * tau * sdd)
-        sd_new = sd + tau * sdd
-        sdd_new = sdd + tau * j
-    else:  # s̈ held
-        s_new = s + sd * tau + 0.5 * sdd * tau * tau
-        sd_new = sd + sdd * tau
-        sdd_new = sdd
-    return _clamp_phase(phase, s_new, sd_new, sdd_new, length, P_CUR_S)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -186,17 +133,17 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
                 sampled[i] = meas[0, i] + truth[1, i] * jitter[k]
             if control and guides:
                 if ints[I_SINCE] == 0:
-                    if kernel == 0:
+                    if kernel == _ADVANCE_PYTHON:
                         return k, NEEDS_UPDATE
-                    if not _update(kernel, breaks, c0, c1, c2, kparams, phase, sampled, meas[1], reals[R_UPDATER_DT],
-                                   length, buf):  # fmt: skip
+                    if not pk.advance(kernel, breaks, c0, c1, c2, kparams, phase, sampled, meas[1],
+                                      reals[R_UPDATER_DT], length):  # fmt: skip
                         return k, NON_FINITE
                     for i in range(3):
                         phase[P_CUR_S + i] = phase[P_S + i]
                 else:
-                    if propagation == 3:
+                    if propagation == _PROPAGATE_PYTHON:
                         return k, NEEDS_PROPAGATE
-                    if not _propagate(propagation, phase, ints[I_SINCE] * reals[R_CONTROL_DT], length):
+                    if not pk.propagate(propagation, kparams, phase, ints[I_SINCE] * reals[R_CONTROL_DT], length):
                         return k, NON_FINITE
         resume = False
         if control:
@@ -210,21 +157,11 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
                 ints[I_SINCE] = (ints[I_SINCE] + 1) % n_updater
             if ints[I_EXTRA_MASS] != 0:
                 mj_jacBodyCom(m, d, jac_com.ctypes.data, 0, ints[I_HANDLE])
-            if guides:
-                sd, sdd = phase[P_CUR_SD], phase[P_CUR_SDD]
-                if ints[I_RELATIVE] != 0 and ints[I_FILTER] != 0:
-                    alpha = reals[R_ALPHA]
-                    filt[0] += alpha * (sd - filt[0])
-                    filt[1] += alpha * (sdd - filt[1])
-                    sd, sdd = filt[0], filt[1]
-                buf[0, 0], buf[0, 1], buf[0, 2] = phase[P_CUR_S], sd, sdd
-                fixture_tick(ints[I_RELATIVE] != 0, breaks, c0, c1, c2, buf[0], force, ad, bd, mbk, adm, mu, jac,
-                             jminv, qfrc_bias, jac_com, extra_weight, q_meas, qd_meas, meas[0], site_rot,
-                             rot_des, q_home, gains, tau_limit, tau)  # fmt: skip
-            else:  # gravity compensation: the robot's own bias torques
-                bias = qfrc_bias + jac_com.T @ extra_weight if ints[I_EXTRA_MASS] != 0 else qfrc_bias
-                for j in range(nq):
-                    tau[j] = min(max(bias[j], -tau_limit[j]), tau_limit[j])
+            for i in range(3):
+                buf[0, i] = phase[P_CUR_S + i]
+            fixture_tick(guides, ints[I_RELATIVE] != 0, ints[I_FILTER] != 0, reals[R_ALPHA], filt, breaks, c0, c1, c2,
+                         buf[0], force, ad, bd, mbk, adm, mu, jac, jminv, qfrc_bias, jac_com, extra_weight, q_meas,
+                         qd_meas, meas[0], site_rot, rot_des, q_home, gains, tau_limit, tau)  # fmt: skip
         for i in range(3):
             lever[i] = truth[0, i] - xipos[i]
         hand_step(ints[I_HAND_MODE] != 0, reals[R_HAND_W], reals[R_PHYSICS_DT], reals[R_HAND_K], reals[R_HAND_B],

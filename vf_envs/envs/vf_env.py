@@ -28,10 +28,7 @@ from vf_envs.envs.observation import OBS, OBSERVATIONS, goal_dict, goal_space
 from vf_envs.envs.tasks import Task, make_task
 from vf_envs.errors import VFError
 from vf_envs.phase import PhaseUpdater, available_updaters, make_updater
-from vf_envs.phase.base import Diagnostics, PhaseState
-from vf_envs.phase.gauss_newton import GaussNewtonUpdater
-from vf_envs.phase.lqt import LQTUpdater
-from vf_envs.phase.virtual_mechanism import VirtualMechanismUpdater
+from vf_envs.phase.base import PhaseState
 from vf_envs.sim.panda import panda_data
 from vf_envs.sim.render import CURVE_SPACING, Markers, SceneRenderer, cylinder_exit
 from vf_envs.sim.robot import PandaSim
@@ -66,35 +63,6 @@ def _ratio(name: str, period: float, base: float, base_name: str) -> int:
     if k < 1 or not math.isclose(period, k * base, rel_tol=1e-9, abs_tol=1e-12):
         raise VFError(f"{name}={period} s must be an integer multiple of {base_name}={base} s")
     return k
-
-
-def _loop_modes(updater: PhaseUpdater) -> tuple[int, int, np.ndarray]:
-    """(compiled kernel, propagation model, kernel parameters) of the tick loop for ``updater``.
-
-    GN and VM run compiled (their ``advance`` written out in :mod:`._ticks`),
-    "gc" has no phase; any other updater (the LQT, one's own) is called in
-    Python at its update ticks. Between updates the loop propagates with the
-    base class's model (s̈ held) or the LQT's (its jerk held); an updater that
-    overrides ``propagate`` otherwise is called for that too.
-    """
-    cls, kernels, props = type(updater), _ticks.KERNELS, _ticks.PROPAGATIONS
-    params = np.zeros(6)
-    if not updater.guides:
-        kernel = kernels["none"]
-    elif cls.advance is GaussNewtonUpdater.advance:
-        kernel = kernels["gn"]
-    elif cls.advance is VirtualMechanismUpdater.advance:
-        kernel = kernels["vm"]
-        params[:] = (*updater.config.stiffness, *updater.config.damping)
-    else:
-        kernel = kernels["python"]
-    if cls.propagate is PhaseUpdater.propagate:
-        propagation = props["acceleration"]
-    elif cls.propagate is LQTUpdater.propagate:
-        propagation = props["jerk_exact"] if updater.config.input_matrix == "exact" else props["jerk_paper"]
-    else:
-        propagation = props["python"]
-    return kernel, propagation, params
 
 
 class VirtualFixtureEnv(gym.Env):
@@ -613,17 +581,18 @@ class VirtualFixtureEnv(gym.Env):
     def _setup_loop(self) -> None:
         """The parameter and state arrays of the compiled tick loop (:mod:`vf_envs.envs._ticks`)."""
         T, updater, fixture, hand, arm = _ticks, self.updater, self.fixture, self._hand, self.arm
-        self._kernel, self._propagation, self._kernel_params = _loop_modes(updater)
+        self._kernel, self._propagation, self._kernel_params = updater.compiled_kernels()
         ints = np.zeros(T.N_INTS, dtype=np.int64)
         ints[T.I_N_CONTROL], ints[T.I_N_UPDATER] = self._n_control, self._n_updater
         ints[T.I_KERNEL], ints[T.I_PROPAGATION] = self._kernel, self._propagation
-        ints[T.I_GUIDES], ints[T.I_RELATIVE] = updater.guides, fixture.form == "relative"
-        ints[T.I_FILTER], ints[T.I_ENCODERS] = fixture.reference_cutoff is not None, self._encoders.active
+        guides, relative, filtered, alpha, self._filter_state = fixture.loop_arguments()
+        ints[T.I_GUIDES], ints[T.I_RELATIVE], ints[T.I_FILTER] = guides, relative, filtered
+        ints[T.I_ENCODERS] = self._encoders.active
         ints[T.I_EE], ints[T.I_HANDLE], ints[T.I_FT_ADR] = self.sim.ee_id, self.sim.handle_id, self.sim._force_adr
         ints[T.I_HAND_MODE], ints[T.I_RECORD] = self.action_mode == "hand", self.record
         reals = np.zeros(T.N_REALS)
         reals[T.R_CONTROL_DT], reals[T.R_UPDATER_DT], reals[T.R_PHYSICS_DT] = self.control_dt, updater.dt, self.physics_dt
-        reals[T.R_ALPHA], reals[T.R_LENGTH] = fixture._alpha, self.curve.length
+        reals[T.R_ALPHA], reals[T.R_LENGTH] = alpha, self.curve.length
         reals[T.R_ENC_RES], reals[T.R_ENC_ALPHA] = self._encoders.resolution, self._encoders.alpha
         reals[T.R_HAND_W], reals[T.R_HAND_K], reals[T.R_HAND_B] = hand._omega, arm.stiffness, arm.damping
         reals[T.R_MAX_FORCE], reals[T.R_MAX_RATE] = hand.max_force, arm.max_force_rate
@@ -664,7 +633,7 @@ class VirtualFixtureEnv(gym.Env):
         if updater.guides:  # the updater's state and, in use, the phase (as left by reset or the last step)
             st = updater.state
             phase[_ticks.P_S], phase[_ticks.P_SD], phase[_ticks.P_SDD] = st.s, st.sdot, st.sddot
-            phase[_ticks.P_JERK] = getattr(updater, "_jerk", 0.0)
+            phase[_ticks.P_JERK] = updater.held_jerk
             ph = self._phase
             phase[_ticks.P_CUR_S], phase[_ticks.P_CUR_SD], phase[_ticks.P_CUR_SDD] = ph.s, ph.sdot, ph.sddot
         self._command[:] = command
@@ -675,7 +644,7 @@ class VirtualFixtureEnv(gym.Env):
         k, resume, failure = 0, False, ""
         while True:
             k, status = _ticks.run_ticks(
-                m._address, d._address, k, n, resume, ints, reals, phase, fixture._rates, self._kernel_params,
+                m._address, d._address, k, n, resume, ints, reals, phase, self._filter_state, self._kernel_params,
                 seg.breaks, seg.c0, seg.c1, seg.c2, v["qpos"], v["qvel"], v["site_x"], v["site_rot"], v["xipos"],
                 v["qfrc_bias"], v["sensordata"], v["ft_rot"], sim._handle_weight, v["ctrl"], v["wrench"], sim.jac,
                 sim.jminv, sim._jac_com, sim._extra_weight, self._truth, self._meas, self._encoders.state,
@@ -688,12 +657,11 @@ class VirtualFixtureEnv(gym.Env):
                 st = updater._update_trusted(self._sampled.copy(), self._meas[1].copy())
                 self._diagnostics = updater.diagnostics
                 phase[_ticks.P_S], phase[_ticks.P_SD], phase[_ticks.P_SDD] = st.s, st.sdot, st.sddot
-                phase[_ticks.P_JERK] = getattr(updater, "_jerk", 0.0)
+                phase[_ticks.P_JERK] = updater.held_jerk
                 phase[_ticks.P_CUR_S], phase[_ticks.P_CUR_SD], phase[_ticks.P_CUR_SDD] = st.s, st.sdot, st.sddot
             elif status == _ticks.NEEDS_PROPAGATE:  # a propagation the loop does not know
                 if self._kernel != _ticks.KERNELS["python"]:  # the updater's state as the kernel left it
-                    updater._state = PhaseState(float(phase[_ticks.P_S]), float(phase[_ticks.P_SD]),
-                                                float(phase[_ticks.P_SDD]))  # fmt: skip
+                    updater.load_compiled(phase)
                 st = updater.propagate(ints[_ticks.I_SINCE] * self.control_dt)
                 phase[_ticks.P_CUR_S], phase[_ticks.P_CUR_SD], phase[_ticks.P_CUR_SDD] = st.s, st.sdot, st.sddot
             else:
@@ -709,11 +677,8 @@ class VirtualFixtureEnv(gym.Env):
             self._phase = PhaseState(float(phase[_ticks.P_CUR_S]), float(phase[_ticks.P_CUR_SD]),
                                      float(phase[_ticks.P_CUR_SDD]))  # fmt: skip
             if self._kernel != _ticks.KERNELS["python"]:  # the compiled kernel advanced the updater
-                updater._state = PhaseState(float(phase[_ticks.P_S]), float(phase[_ticks.P_SD]),
-                                            float(phase[_ticks.P_SDD]))  # fmt: skip
-                residual = float(phase[_ticks.P_RESIDUAL])
-                converged = residual <= updater.config.tolerance if self._kernel == _ticks.KERNELS["gn"] else True
-                updater._diagnostics = self._diagnostics = Diagnostics(1, residual, converged)
+                updater.load_compiled(phase)
+                self._diagnostics = updater.diagnostics
         return int(ints[_ticks.I_DONE]), failure
 
     def _ft_noise(self, rows: int) -> np.ndarray:

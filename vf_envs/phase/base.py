@@ -26,6 +26,8 @@ import numpy as np
 from vf_envs._validation import build_config, finite_float, positive_float
 from vf_envs.curves import Curve
 from vf_envs.errors import VFError
+from vf_envs.phase import kernels
+from vf_envs.phase.kernels import declared
 
 __all__ = ["Diagnostics", "PhaseState", "PhaseUpdater", "UpdaterConfig"]
 
@@ -93,6 +95,12 @@ class PhaseUpdater(abc.ABC):
     #: Whether the phase guides the robot (a fixture); False for the null updater "gc"
     #: (:mod:`vf_envs.phase.null`), under which the robot only compensates gravity.
     guides: ClassVar[bool] = True
+    #: The compiled kernel that computes this class's :meth:`advance` in the env's tick loop, a key of
+    #: :data:`vf_envs.phase.kernels.ADVANCE_KERNELS`; it holds for the class that declares it and for
+    #: subclasses that do not override ``advance`` ("python": the loop calls :meth:`advance`).
+    advance_kernel: ClassVar[str] = "python"
+    #: Likewise for :meth:`propagate` (:data:`vf_envs.phase.kernels.PROPAGATE_KERNELS`): the base class's s̈ held.
+    propagate_kernel: ClassVar[str] = "acceleration"
 
     def __init__(self, **options: Any) -> None:
         self.config = build_config(self.Config, options, owner=f"updater {self.name or type(self).__name__!r}")
@@ -165,12 +173,39 @@ class PhaseUpdater(abc.ABC):
         The default holds s̈ constant; updaters with a richer model (LQT: the
         jerk held between solves) override it. The end rule applies.
         """
-        st = self.state
-        return self._clamped(
-            st.s + st.sdot * tau + 0.5 * st.sddot * tau * tau,
-            st.sdot + st.sddot * tau,
-            st.sddot,
-        )
+        return self._propagated("acceleration", tau)
+
+    @property
+    def held_jerk(self) -> float:
+        """The jerk held between updates [m/s³] (0 unless the updater's model holds one, as the LQT's)."""
+        return 0.0
+
+    def kernel_parameters(self) -> np.ndarray:
+        """The parameters of the declared compiled kernels, (:data:`~vf_envs.phase.kernels.N_KERNEL_PARAMS`,)."""
+        return np.zeros(kernels.N_KERNEL_PARAMS)
+
+    def compiled_kernels(self) -> tuple[int, int, np.ndarray]:
+        """(advance kernel, propagate kernel, their parameters) for the env's tick loop.
+
+        Read from the declarations :attr:`advance_kernel` and
+        :attr:`propagate_kernel` of the classes that define :meth:`advance` and
+        :meth:`propagate` (:func:`vf_envs.phase.kernels.declared`); "none"
+        for an updater that does not guide.
+        """
+        cls = type(self)
+        advance = declared(cls, "advance", "advance_kernel") if self.guides else "none"
+        propagate = declared(cls, "propagate", "propagate_kernel")
+        for kind, value, allowed in (("advance_kernel", advance, kernels.ADVANCE_KERNELS),
+                                     ("propagate_kernel", propagate, kernels.PROPAGATE_KERNELS)):  # fmt: skip
+            if value not in allowed:
+                raise VFError(f"updater {self.name or cls.__name__!r}: {kind}={value!r} is not one of {sorted(allowed)}")
+        return kernels.ADVANCE_KERNELS[advance], kernels.PROPAGATE_KERNELS[propagate], self.kernel_parameters()
+
+    def load_compiled(self, phase: np.ndarray) -> None:
+        """Take the state and the residual a compiled kernel left in ``phase`` (:mod:`vf_envs.phase.kernels` layout)."""
+        self._require_reset()
+        self._state = PhaseState(float(phase[kernels.P_S]), float(phase[kernels.P_SD]), float(phase[kernels.P_SDD]))
+        self._diagnostics = self._kernel_diagnostics(float(phase[kernels.P_RESIDUAL]))
 
     # -------------------------------------------------------- extension point
     @abc.abstractmethod
@@ -187,16 +222,34 @@ class PhaseUpdater(abc.ABC):
 
     # --------------------------------------------------------------- helpers
     def _clamped(self, s: float, sdot: float, sddot: float) -> PhaseState:
-        length = self._curve.length
-        if not (math.isfinite(s) and math.isfinite(sdot) and math.isfinite(sddot)):
-            raise FloatingPointError(
-                f"updater {self.name!r} produced a non-finite state ({s}, {sdot}, {sddot})"
-            )
-        if s <= 0.0:
-            s, sdot, sddot = 0.0, max(sdot, 0.0), max(sddot, 0.0)
-        elif s >= length:
-            s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)
-        return PhaseState(float(s), float(sdot), float(sddot))
+        """(s, ṡ, s̈) with the end rule (:func:`vf_envs.phase.kernels.end_rule`); FloatingPointError if not finite."""
+        out = np.empty(3)
+        if not kernels.end_rule(out, float(s), float(sdot), float(sddot), self._curve.length, 0):
+            raise FloatingPointError(f"updater {self.name!r} produced a non-finite state ({s}, {sdot}, {sddot})")
+        return PhaseState(float(out[0]), float(out[1]), float(out[2]))
+
+    def _propagated(self, kernel: str, tau: float) -> PhaseState:
+        """The state ``tau`` after the last update by the compiled propagation ``kernel``, the end rule applied."""
+        st = self.state
+        phase = np.zeros(kernels.N_PHASE)
+        phase[kernels.P_S], phase[kernels.P_SD], phase[kernels.P_SDD] = st.s, st.sdot, st.sddot
+        phase[kernels.P_JERK] = self.held_jerk
+        if not kernels.propagate(kernels.PROPAGATE_KERNELS[kernel], self.kernel_parameters(), phase, float(tau),
+                                 self._curve.length):  # fmt: skip
+            raise FloatingPointError(f"updater {self.name!r} propagated to a non-finite state from {st}")
+        return PhaseState(*(float(v) for v in phase[kernels.P_CUR_S : kernels.P_CUR_S + 3]))
+
+    def _advanced(self, kernel: str, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
+        """(s, ṡ, s̈) after one update by the compiled ``kernel`` (:func:`vf_envs.phase.kernels.step`), diagnostics set."""
+        st, seg, out = self._state, self._curve.segments, np.empty(3)
+        residual = kernels.step(kernels.ADVANCE_KERNELS[kernel], seg.breaks, seg.c0, seg.c1, seg.c2,
+                                self.kernel_parameters(), st.s, st.sdot, x, xdot, self.dt, self._curve.length, out)  # fmt: skip
+        self._diagnostics = self._kernel_diagnostics(float(residual))
+        return float(out[0]), float(out[1]), float(out[2])
+
+    def _kernel_diagnostics(self, residual: float) -> Diagnostics:
+        """The diagnostics of one compiled update with ``residual`` (converged unless a subclass says otherwise)."""
+        return Diagnostics(1, residual, True)
 
     def _require_reset(self) -> None:
         if self._curve is None:

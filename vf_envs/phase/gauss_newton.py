@@ -22,13 +22,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 
 from vf_envs._validation import positive_float
 from vf_envs.curves import Curve
-from vf_envs.curves._kernels import eval_point
 from vf_envs.phase.base import Diagnostics, PhaseUpdater, UpdaterConfig
+from vf_envs.phase.kernels import gauss_newton_step
 from vf_envs.phase.registry import register_updater
 
 __all__ = ["GaussNewtonConfig", "GaussNewtonUpdater", "gauss_newton_step"]
@@ -60,27 +59,14 @@ class GaussNewtonUpdater(PhaseUpdater):
     """
 
     Config = GaussNewtonConfig
+    advance_kernel = "gn"
 
     def prepare(self, curve: Curve, s0: float) -> None:
         pass
 
     def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
-        st, seg, dt = self._state, self._curve.segments, self.config.dt
-        step, residual = gauss_newton_step(seg.breaks, seg.c0, seg.c1, seg.c2, st.s, x)
-        s_new = min(max(st.s + step, 0.0), self._curve.length)
-        sdot = (s_new - st.s) / dt
-        self._diagnostics = Diagnostics(1, residual, residual <= self.config.tolerance)
-        return s_new, sdot, (sdot - st.sdot) / dt
+        """One step of eq. 7 (:func:`vf_envs.phase.kernels.advance`, the env's loop runs the same kernel)."""
+        return self._advanced("gn", x, xdot)
 
-
-@nb.njit(cache=True, nogil=True)
-def gauss_newton_step(breaks, c0, c1, c2, s, x):  # pragma: no cover - compiled
-    """(Δs of eq. 7, tangential error |μ'ᵀ(x - μ)|/|μ'|) at phase ``s``."""
-    ev = np.empty((3, 3))
-    eval_point(breaks, c0, c1, c2, s, ev)
-    grad = 0.0
-    speed2 = 0.0
-    for i in range(3):
-        grad += ev[1, i] * (x[i] - ev[0, i])
-        speed2 += ev[1, i] * ev[1, i]
-    return grad / speed2, abs(grad) / np.sqrt(speed2)
+    def _kernel_diagnostics(self, residual: float) -> Diagnostics:
+        return Diagnostics(1, residual, residual <= self.config.tolerance)

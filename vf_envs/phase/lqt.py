@@ -56,6 +56,7 @@ from vf_envs._validation import choice, integer, nonnegative_float, nonnegative_
 from vf_envs.curves import Curve
 from vf_envs.curves.bases import evaluate_reference
 from vf_envs.errors import VFError
+from vf_envs.phase import kernels
 from vf_envs.phase._lqt_kernel import lqt_riccati_solve
 from vf_envs.phase.base import Diagnostics, PhaseState, PhaseUpdater, UpdaterConfig
 from vf_envs.phase.registry import register_updater
@@ -179,6 +180,7 @@ class LQTUpdater(PhaseUpdater):
     """Minimum-jerk phase by receding-horizon LQT (Algorithm 1, MPC reading)."""
 
     Config = LQTConfig
+    propagate_kernel = "jerk"
 
     def __init__(self, **options) -> None:
         super().__init__(**options)
@@ -230,17 +232,21 @@ class LQTUpdater(PhaseUpdater):
     def propagate(self, tau: float) -> PhaseState:
         """State ``tau`` seconds after the last solve, with its jerk held.
 
-        ``discrete_system(tau) @ z + B(tau) u``, written out: for "exact" the
-        continuous triple integrator; for "paper" s̈ steps by u·tau.
+        ``discrete_system(tau) @ z + B(tau) u``, written out
+        (:func:`vf_envs.phase.kernels.propagate`): for "exact" the continuous
+        triple integrator; for "paper" s̈ steps by u·tau.
         """
-        st, j = self.state, self._jerk
-        if self.config.input_matrix == "exact":
-            s = st.s + tau * (st.sdot + tau * (0.5 * st.sddot + tau * j / 6.0))
-            sdot = st.sdot + tau * (st.sddot + 0.5 * tau * j)
-        else:
-            s = st.s + tau * (st.sdot + 0.5 * tau * st.sddot)
-            sdot = st.sdot + tau * st.sddot
-        return self._clamped(s, sdot, st.sddot + tau * j)
+        return self._propagated("jerk", tau)
+
+    @property
+    def held_jerk(self) -> float:
+        """The first jerk of the last solve [m/s³], held until the next."""
+        return self._jerk
+
+    def kernel_parameters(self) -> np.ndarray:
+        params = np.zeros(kernels.N_KERNEL_PARAMS)
+        params[kernels.K_EXACT_INPUT] = 1.0 if self.config.input_matrix == "exact" else 0.0
+        return params
 
     # ---------------------------------------------------------- batch (eq. 16)
     def _transfer_matrices(self) -> tuple[np.ndarray, np.ndarray]:

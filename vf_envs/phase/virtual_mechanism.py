@@ -20,9 +20,9 @@ import numpy as np
 
 from vf_envs._validation import nonnegative_weights
 from vf_envs.curves import Curve
-from vf_envs.curves._kernels import eval_point
 from vf_envs.errors import VFError
-from vf_envs.phase.base import Diagnostics, PhaseUpdater, UpdaterConfig
+from vf_envs.phase import kernels
+from vf_envs.phase.base import PhaseUpdater, UpdaterConfig
 from vf_envs.phase.registry import register_updater
 
 __all__ = ["VirtualMechanismConfig", "VirtualMechanismUpdater"]
@@ -61,17 +61,20 @@ class VirtualMechanismUpdater(PhaseUpdater):
     """
 
     Config = VirtualMechanismConfig
+    advance_kernel = "vm"
+
+    def __init__(self, **options) -> None:
+        super().__init__(**options)
+        self._params = np.zeros(kernels.N_KERNEL_PARAMS)
+        self._params[kernels.K_STIFFNESS : kernels.K_STIFFNESS + 3] = self.config.stiffness
+        self._params[kernels.K_DAMPING : kernels.K_DAMPING + 3] = self.config.damping
 
     def prepare(self, curve: Curve, s0: float) -> None:
-        self._buf = np.empty((3, 3))
-        self._k = np.array(self.config.stiffness)
-        self._b = np.array(self.config.damping)
+        pass
+
+    def kernel_parameters(self) -> np.ndarray:
+        return self._params.copy()
 
     def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
-        st, seg, dt = self._state, self._curve.segments, self.config.dt
-        eval_point(seg.breaks, seg.c0, seg.c1, seg.c2, st.s, self._buf)
-        mu, d1 = self._buf[0], self._buf[1]
-        sdot = float(d1 @ (self._k * (x - mu) + self._b * xdot)) / float(d1 @ (self._b * d1))
-        residual = abs(float(d1 @ (self._k * (x - mu) + self._b * (xdot - d1 * sdot))))
-        self._diagnostics = Diagnostics(1, residual, True)
-        return st.s + sdot * dt, sdot, (sdot - st.sdot) / dt
+        """One Euler step of eq. 20 (:func:`vf_envs.phase.kernels.advance`, the env's loop runs the same kernel)."""
+        return self._advanced("vm", x, xdot)
