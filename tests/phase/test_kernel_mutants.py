@@ -2,7 +2,7 @@
 
 The phase kernels (vf_envs/phase/kernels.py) are the one implementation of the end rule, GN's and VM's steps
 and both propagations. Each mutant below changes one of them in a copy of the project (its tracked files);
-the copy's phase tests (the object API: PhaseUpdater.update/propagate) and its rollout references (the env's
+each copy's phase tests (the object API: PhaseUpdater.update/propagate) and its rollout references (the env's
 compiled loop) are run in a subprocess, and both must go red.
 """
 
@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -24,7 +25,7 @@ KERNELS = Path("vf_envs/phase/kernels.py")
 MUTANTS = [
     ("end_rule_winds_up", "s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)", "s, sdot, sddot = length, sdot, sddot"),
     ("gauss_newton_half_step", "return grad / speed2, abs(grad)", "return 0.5 * grad / speed2, abs(grad)"),
-    ("vm_drops_the_damping_term", "sdot = np.dot(d1, k * (x - mu) + b * xd)", "sdot = np.dot(d1, k * (x - mu) + 0.5 * b * xd)"),
+    ("vm_halves_the_damping_term", "sdot = np.dot(d1, k * (x - mu) + b * xd)", "sdot = np.dot(d1, k * (x - mu) + 0.5 * b * xd)"),
     ("acceleration_held_drops_a_half", "s_new = s + sd * tau + 0.5 * sdd * tau * tau", "s_new = s + sd * tau + sdd * tau * tau"),
     ("jerk_held_wrong_factorial", "tau * (0.5 * sdd + tau * j / 6.0)", "tau * (0.5 * sdd + tau * j / 2.0)"),
 ]  # fmt: skip
@@ -34,26 +35,26 @@ OBJECT_TESTS = ["tests/phase/test_gauss_newton.py", "tests/phase/test_lqt.py", "
 ENV_TESTS = ["tests/envs/test_rollout_references.py", "tests/envs/test_fixture_physics.py"]
 
 
-@pytest.fixture(scope="module")
-def project_copy(tmp_path_factory):
-    """The tracked files of the project (as in the work tree) in a fresh directory, and a numba cache shared by the mutants."""
+def _copy_project(dest: Path) -> None:
+    """The tracked files of the project, as they are in the work tree, into ``dest``."""
     listed = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
-    if not listed:
-        pytest.skip("not a git checkout")
-    dest = tmp_path_factory.mktemp("mutant") / "project"
     for name in listed.decode().split("\0"):
         if name and (ROOT / name).is_file():
             (dest / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / name, dest / name)
-    return dest, dest.parent / "numba-cache"
 
 
-def _failures(project: Path, cache: Path, junit: Path) -> set[str]:
-    env = {**os.environ, "PYTHONPATH": str(project), "NUMBA_CACHE_DIR": str(cache), "MPLBACKEND": "Agg"}
+def _failures(project: Path) -> set[str]:
+    """The test files with a failure when the copy at ``project`` runs the object-API and the env tests."""
+    env = {**os.environ, "PYTHONPATH": str(project), "NUMBA_CACHE_DIR": str(project / ".numba"), "MPLBACKEND": "Agg"}
     env.pop("VF_NO_SKIPS", None)
+    probe = subprocess.run([sys.executable, "-c", "import vf_envs; print(vf_envs.__file__)"], cwd=project, env=env,
+                           capture_output=True, text=True)  # fmt: skip
+    assert probe.stdout.strip().startswith(str(project)), probe.stdout + probe.stderr  # the copy, not the install
+    junit = project / "junit.xml"
     subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-k", "not v0",
                     f"--junitxml={junit}", *OBJECT_TESTS, *ENV_TESTS], cwd=project, env=env, capture_output=True,
-                   timeout=1200)  # fmt: skip
+                   timeout=1800)  # fmt: skip
     failed = set()
     for case in ET.parse(junit).iter("testcase"):
         if case.find("failure") is not None or case.find("error") is not None:
@@ -61,21 +62,27 @@ def _failures(project: Path, cache: Path, junit: Path) -> set[str]:
     return failed
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(("name", "original", "mutant"), MUTANTS, ids=[m[0] for m in MUTANTS])
-def test_a_kernel_mutant_fails_through_both_paths(project_copy, name, original, mutant, tmp_path):
-    project, cache = project_copy
+@pytest.fixture(scope="module")
+def mutant_failures(tmp_path_factory):
+    """{mutant: the test files that failed on it}, the mutants run two at a time (each compiles its own kernels)."""
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
     source = (ROOT / KERNELS).read_text()
-    assert source.count(original) == 1, f"{name}: the kernel no longer reads {original!r}"
-    target = project / KERNELS
-    try:
-        target.write_text(source.replace(original, mutant))
-        # The copy must import itself, not the installed project.
-        probe = subprocess.run([sys.executable, "-c", "import vf_envs; print(vf_envs.__file__)"], cwd=project,
-                               env={**os.environ, "PYTHONPATH": str(project)}, capture_output=True, text=True)  # fmt: skip
-        assert probe.stdout.strip().startswith(str(project)), probe.stdout + probe.stderr
-        failed = _failures(project, cache, tmp_path / "junit.xml")
-    finally:
-        target.write_text(source)
+    projects = {}
+    for name, original, mutant in MUTANTS:
+        assert source.count(original) == 1, f"{name}: the kernel no longer reads {original!r}"
+        project = tmp_path_factory.mktemp(name) / "project"
+        _copy_project(project)
+        (project / KERNELS).write_text(source.replace(original, mutant))
+        projects[name] = project
+    with ThreadPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
+        futures = {name: pool.submit(_failures, project) for name, project in projects.items()}
+        return {name: future.result() for name, future in futures.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [m[0] for m in MUTANTS])
+def test_a_kernel_mutant_fails_through_both_paths(mutant_failures, name):
+    failed = mutant_failures[name]
     assert failed & set(OBJECT_TESTS), f"{name}: no object-API test failed ({sorted(failed)})"
     assert failed & set(ENV_TESTS), f"{name}: no env test failed ({sorted(failed)})"
