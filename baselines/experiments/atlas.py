@@ -290,12 +290,14 @@ def _figure(atlas: dict[str, Any], path: Path) -> None:
     for j, cell in enumerate(cells):
         for i, name in enumerate(names):
             r = cell["findings"][name]
-            ax.text(j, i, "–" if r["effect"] is None else marks[r["holds"]], ha="center", va="center", fontsize=11)
+            unmeasured = r["effect"] is None and r["holds"] is None  # n/a; a decided infinite ratio keeps its mark
+            ax.text(j, i, "–" if unmeasured else marks[r["holds"]], ha="center", va="center", fontsize=11)
     ax.set_yticks(range(len(names)), names)
     ax.set_xticks(range(len(cells)), ["\n".join(c["settings"].values()) or "defaults" for c in cells], fontsize=7,
                   rotation=30, ha="right", rotation_mode="anchor")  # fmt: skip
     ax.set_xlabel("cell: " + ", ".join(atlas["axes"]) + " (top to bottom)")
-    ax.set_title("Findings × modelling choices (✓ holds, ✗ fails, ? undecided; colour: log10 effect)")
+    ax.set_title("Findings × modelling choices (✓ holds, ✗ fails, ? undecided, – not measurable; colour: log10 effect, "
+                 "white where not finite)")
     fig.colorbar(image, ax=ax, label="log10 effect (ratio of the two sides)")
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=120)
