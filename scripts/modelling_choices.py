@@ -261,7 +261,7 @@ def effort(args: argparse.Namespace) -> None:
             rec = base.recording()
             idx = np.arange(0, len(rec["time"]), 10)
             curve, damping, stiffness = base.curve, base.admittance_config.damping[0], base.admittance_config.stiffness[0]
-            s_near = np.array([curve.closest(rec["x_true"][i]).s for i in idx])
+            s_near = curve.nearest_s(rec["x_true"][idx])
             tangent = curve.d1(s_near)
             force = rec["force"][idx]
             f_t = np.abs(np.sum(force * tangent, axis=1))

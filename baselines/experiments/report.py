@@ -341,8 +341,8 @@ def _phase_lag(log: dict[str, np.ndarray], curve, window: np.ndarray) -> tuple[n
     """
     dt = float(np.median(np.diff(log["time"])))
     idx = np.flatnonzero(window)[:: max(1, round(_LAG_PERIOD_S / dt))]
-    s_ee = np.array([curve.closest(log["x"][i]).s for i in idx])
-    s_target = np.array([curve.closest(log["target"][i].astype(np.float64)).s for i in idx])
+    s_ee = curve.nearest_s(log["x"][idx])
+    s_target = curve.nearest_s(log["target"][idx].astype(np.float64))
     return log["time"][idx], 1000 * (s_ee - log["s"][idx]), 1000 * (s_target - s_ee)
 
 

@@ -556,6 +556,27 @@ def test_closest_returns_consistent_point_and_distance(monitor):
         assert 0.0 <= res.s <= monitor.length
 
 
+def test_nearest_s_is_closest_for_every_row(monitor, circle):
+    """The batch nearest point of a log equals closest(x).s bit for bit, far, near and at an EDS."""
+    rng = np.random.default_rng(11)
+    for curve in (monitor, circle):
+        on = curve.position(rng.uniform(0.0, curve.length, 300))
+        xs = np.vstack([on + rng.normal(0.0, 0.03, on.shape), curve.osculating_center(np.linspace(0, curve.length, 20)),
+                        rng.normal(0.0, 0.5, (20, 3))])  # fmt: skip
+        np.testing.assert_array_equal(curve.nearest_s(xs), [curve.closest(x).s for x in xs])
+        single = xs.astype(np.float32)  # a log stored in float32 is read as float64, as closest reads it
+        np.testing.assert_array_equal(curve.nearest_s(single), [curve.closest(x).s for x in single])
+    assert curve.nearest_s(np.zeros((0, 3))).shape == (0,)
+
+
+@pytest.mark.parametrize(("points", "match"), [(np.zeros(3), r"shape \(n, 3\), got shape \(3,\)"),
+                                               (np.zeros((4, 2)), r"shape \(n, 3\), got shape \(4, 2\)"),
+                                               ([[0.0, np.nan, 0.0]], "finite"), ([["a", "b", "c"]], "numbers")])  # fmt: skip
+def test_nearest_s_refuses_what_is_not_points(circle, points, match):
+    with pytest.raises(VFError, match=match):
+        circle.nearest_s(points)
+
+
 def test_closest_at_circle_centre_is_ambiguous(circle):
     res = circle.closest([0.0, 0.0, 0.0])
     assert res.ambiguous

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["bernstein_into", "eval_point", "eval_many"]
+__all__ = ["NEAREST_CAP", "bernstein_into", "eval_many", "eval_point", "nearest_candidates", "nearest_many",
+           "refine_nearest"]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -100,3 +101,100 @@ def eval_many(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
         for r in range(3):
             for d in range(3):
                 out[k, r, d] = tmp[r, d]
+
+
+@nb.njit(cache=True, nogil=True)
+def refine_nearest(breaks, c0, c1, c2, x, s, lo, hi, tol):  # pragma: no cover - compiled
+    """The local minimum of ½|x - μ(s)|² in [lo, hi] from ``s``: safeguarded Newton steps, bisection fallback.
+
+    Newton on the exact second derivative h = μ'ᵀμ' - (x - μ)ᵀμ''; a step
+    leaving the bracket (or h <= 0) bisects it instead. Stops when the step
+    or the bracket is below ``tol``, or after 100 iterations.
+    """
+    out = np.empty((3, 3))
+    for _ in range(100):
+        eval_point(breaks, c0, c1, c2, s, out)
+        e = x - out[0]
+        grad = -np.dot(out[1], e)  # d/ds ½|x - μ|²
+        hess = np.dot(out[1], out[1]) - np.dot(e, out[2])
+        if grad > 0.0:
+            hi = s
+        else:
+            lo = s
+        s_new = s - grad / hess if hess > 0.0 else np.nan
+        if not lo <= s_new <= hi:
+            s_new = 0.5 * (lo + hi)
+        if abs(s_new - s) <= tol or hi - lo <= tol:
+            return s_new
+        s = s_new
+    return s
+
+
+#: At most this many grid minima near the best are refined (more: a near-continuum, e.g. a circle's centre).
+NEAREST_CAP = 16
+
+
+@nb.njit(cache=True, nogil=True)
+def nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, x, tie_tolerance, tol, out_s, out_d):  # pragma: no cover
+    """The refined local minima of |x - μ(s)| near the global one, best first; (their count, flat).
+
+    A grid (``s_grid``, its points ``p_grid``) brackets every local minimum;
+    the grid minima within the grid's error bound (δ²(1 + 1/d)) plus
+    ``tie_tolerance`` of the best are refined (:func:`refine_nearest`), at
+    most :data:`NEAREST_CAP` of them, nearest on the grid first; ``flat``:
+    there were more. ``out_s``, ``out_d`` (NEAREST_CAP,) receive the refined
+    s and |x - μ(s)|, sorted by distance, then s.
+    """
+    m = s_grid.shape[0]
+    dist = np.empty(m)
+    for i in range(m):
+        acc = 0.0
+        for d in range(3):
+            diff = p_grid[i, d] - x[d]
+            acc += diff * diff
+        dist[i] = np.sqrt(acc)
+    best = dist.min()
+    step = s_grid[1] - s_grid[0]
+    slack = tie_tolerance + step * step * (1.0 + 1.0 / max(best, 1e-9))
+    minima = np.empty(m, dtype=np.int64)
+    n = 0
+    for i in range(m):
+        left = dist[i - 1] if i > 0 else np.inf
+        right = dist[i + 1] if i < m - 1 else np.inf
+        if dist[i] <= left and dist[i] <= right and dist[i] <= best + slack:
+            minima[n] = i
+            n += 1
+    flat = n > NEAREST_CAP
+    order = np.argsort(dist[minima[:n]], kind="mergesort")[:NEAREST_CAP]
+    k = order.shape[0]
+    ev = np.empty((3, 3))
+    for j in range(k):
+        i = minima[order[j]]
+        lo = s_grid[max(i - 1, 0)]
+        hi = s_grid[min(i + 1, m - 1)]
+        s_star = refine_nearest(breaks, c0, c1, c2, x, s_grid[i], lo, hi, tol)
+        eval_point(breaks, c0, c1, c2, s_star, ev)
+        acc = 0.0
+        for d in range(3):
+            diff = x[d] - ev[0, d]
+            acc += diff * diff
+        out_s[j] = s_star
+        out_d[j] = np.sqrt(acc)
+    for j in range(1, k):  # insertion sort by (distance, s): k <= NEAREST_CAP
+        sj, dj = out_s[j], out_d[j]
+        i = j - 1
+        while i >= 0 and (out_d[i] > dj or (out_d[i] == dj and out_s[i] > sj)):
+            out_s[i + 1], out_d[i + 1] = out_s[i], out_d[i]
+            i -= 1
+        out_s[i + 1], out_d[i + 1] = sj, dj
+    return k, flat
+
+
+@nb.njit(cache=True, nogil=True)
+def nearest_many(breaks, c0, c1, c2, s_grid, p_grid, xs, tie_tolerance, tol, out):  # pragma: no cover - compiled
+    """out[k] = the global nearest s of xs[k] (:func:`nearest_candidates`' best) for every row of xs (n, 3)."""
+    cand_s = np.empty(NEAREST_CAP)
+    cand_d = np.empty(NEAREST_CAP)
+    for k in range(xs.shape[0]):
+        nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, xs[k], tie_tolerance, tol, cand_s, cand_d)
+        out[k] = cand_s[0]

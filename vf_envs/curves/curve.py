@@ -368,57 +368,44 @@ class Curve:
         x = vector3("x", x)
         tie_tolerance = positive_float("tie_tolerance", tie_tolerance)
         s_grid, p_grid = self._grid
-        dist = np.sqrt(np.sum((p_grid - x) ** 2, axis=1))
-        padded = np.concatenate([[np.inf], dist, [np.inf]])
-        is_min = (dist <= padded[:-2]) & (dist <= padded[2:])
-        idx = np.flatnonzero(is_min)
-        # The grid overestimates a minimum by at most max|h|·δ²/8 ≈ δ²/(8 d) + δ²/8.
+        seg, cand_s, cand_d = self.segments, np.empty(_kernels.NEAREST_CAP), np.empty(_kernels.NEAREST_CAP)
+        k, flat = _kernels.nearest_candidates(seg.breaks, seg.c0, seg.c1, seg.c2, s_grid, p_grid, x, tie_tolerance,
+                                              self._refine_tolerance, cand_s, cand_d)  # fmt: skip
         step = s_grid[1] - s_grid[0]
-        slack = tie_tolerance + step * step * (1.0 + 1.0 / max(float(dist.min()), 1e-9))
-        idx = idx[dist[idx] <= dist.min() + slack]
-        cap = 16
-        flat = idx.shape[0] > cap  # a near-continuum of minima (e.g. a circle's centre)
-        idx = idx[np.argsort(dist[idx], kind="stable")[:cap]]
-        refined: list[tuple[float, float]] = []
-        for i in idx:
-            lo = s_grid[max(i - 1, 0)]
-            hi = s_grid[min(i + 1, s_grid.shape[0] - 1)]
-            s_star = self._refine(x, float(s_grid[i]), float(lo), float(hi))
-            refined.append((float(np.linalg.norm(x - self.position(s_star))), s_star))
-        refined.sort()
-        best_d, best_s = refined[0]
+        best_s, best_d = float(cand_s[0]), float(cand_d[0])
         ties = [best_s]
-        for d, s_c in refined[1:]:
+        for d, s_c in zip(cand_d[1:k], cand_s[1:k]):
             if d - best_d <= tie_tolerance and all(abs(s_c - t) > 2.0 * step for t in ties):
-                ties.append(s_c)
+                ties.append(float(s_c))
         return ClosestPoint(
             s=best_s,
             point=self.position(best_s),
             distance=best_d,
-            ambiguous=flat or len(ties) > 1,
+            ambiguous=bool(flat) or len(ties) > 1,
             candidates=tuple(ties),
         )
 
-    def _refine(self, x: np.ndarray, s: float, lo: float, hi: float) -> float:
-        seg = self.segments
-        out = np.empty((3, 3))
-        tol = 1e-13 * max(1.0, self.length)
-        for _ in range(100):
-            _kernels.eval_point(seg.breaks, seg.c0, seg.c1, seg.c2, s, out)
-            e = x - out[0]
-            grad = -float(out[1] @ e)  # d/ds ½|x - μ|²
-            hess = float(out[1] @ out[1] - e @ out[2])
-            if grad > 0.0:
-                hi = s
-            else:
-                lo = s
-            s_new = s - grad / hess if hess > 0.0 else math.nan
-            if not lo <= s_new <= hi:
-                s_new = 0.5 * (lo + hi)
-            if abs(s_new - s) <= tol or hi - lo <= tol:
-                return s_new
-            s = s_new
-        return s
+    def nearest_s(self, points: Any) -> np.ndarray:
+        """``closest(x).s`` for every row x of ``points`` (n, 3), in one compiled pass [m].
+
+        The same grid, candidates and refinement as :meth:`closest` (its
+        ``tie_tolerance`` at the default), without the per-point objects: for
+        logs, e.g. the nearest point of every sample of a run.
+        """
+        pts = real_array("points", points, "an (n, 3) array")
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise VFError(f"points must have shape (n, 3), got shape {pts.shape}")
+        if not np.isfinite(pts).all():
+            raise VFError("points must be finite")
+        s_grid, p_grid = self._grid
+        seg, out = self.segments, np.empty(pts.shape[0])
+        _kernels.nearest_many(seg.breaks, seg.c0, seg.c1, seg.c2, s_grid, p_grid, np.ascontiguousarray(pts), 1e-4,
+                              self._refine_tolerance, out)  # fmt: skip
+        return out
+
+    @property
+    def _refine_tolerance(self) -> float:
+        return 1e-13 * max(1.0, self.length)
 
     # --------------------------------------------------------------------- IO
     def save(self, path: str | os.PathLike[str]) -> None:

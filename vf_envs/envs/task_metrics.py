@@ -71,7 +71,7 @@ def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict
                                                       smoothing_window=window)  # fmt: skip
     # Tangent of the fixture's own phase; for GC (no phase) the nearest point's. At 100 Hz.
     idx = np.arange(0, len(x), 10)
-    s_near = np.array([curve.closest(x[i]).s for i in idx])
+    s_near = curve.nearest_s(x[idx])
     s_use = s[idx] if has_phase else s_near
     hold = holding_force(force[idx], curve.d1(s_use))
     out["holding_force_N"] = float(hold.mean())
