@@ -155,6 +155,7 @@ def nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, x, tie_tolerance, tol
         dist[i] = np.sqrt(acc)
     best = dist.min()
     step = s_grid[1] - s_grid[0]
+    # The grid overestimates a minimum by at most max|h|·δ²/8 ≈ δ²/(8 d) + δ²/8.
     slack = tie_tolerance + step * step * (1.0 + 1.0 / max(best, 1e-9))
     minima = np.empty(m, dtype=np.int64)
     n = 0

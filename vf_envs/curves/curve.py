@@ -36,7 +36,10 @@ from vf_envs.curves.fitting import FitReport, _project_on_curve, fit_points, rec
 from vf_envs.curves.sampling import MAX_SAMPLES, spatial_sampling
 from vf_envs.errors import VFError
 
-__all__ = ["BASES", "ClosestPoint", "Curve"]
+__all__ = ["BASES", "TIE_TOLERANCE", "ClosestPoint", "Curve"]
+
+#: Two minima of |x - μ(s)| closer than this [m] make a nearest point ambiguous (:meth:`Curve.closest`).
+TIE_TOLERANCE = 1e-4
 
 #: Basis names accepted by :meth:`Curve.from_points`.
 BASES = ("auto", "bernstein", "bspline")
@@ -351,7 +354,7 @@ class Curve:
         s = np.linspace(0.0, self.length, n)
         return s, self.position(s)
 
-    def closest(self, x: Any, tie_tolerance: float = 1e-4) -> ClosestPoint:
+    def closest(self, x: Any, tie_tolerance: float = TIE_TOLERANCE) -> ClosestPoint:
         """Global nearest point s* = argmin_{s∈[0,L]} |x - μ(s)| (eq. 5).
 
         A dense grid (half the SS spacing) brackets every local minimum; each
@@ -399,7 +402,7 @@ class Curve:
             raise VFError("points must be finite")
         s_grid, p_grid = self._grid
         seg, out = self.segments, np.empty(pts.shape[0])
-        _kernels.nearest_many(seg.breaks, seg.c0, seg.c1, seg.c2, s_grid, p_grid, np.ascontiguousarray(pts), 1e-4,
+        _kernels.nearest_many(seg.breaks, seg.c0, seg.c1, seg.c2, s_grid, p_grid, np.ascontiguousarray(pts), TIE_TOLERANCE,
                               self._refine_tolerance, out)  # fmt: skip
         return out
 
