@@ -30,9 +30,10 @@ MUTANTS = [
     ("jerk_held_wrong_factorial", "tau * (0.5 * sdd + tau * j / 6.0)", "tau * (0.5 * sdd + tau * j / 2.0)"),
 ]  # fmt: skip
 
-OBJECT_TESTS = ["tests/phase/test_gauss_newton.py", "tests/phase/test_lqt.py", "tests/phase/test_conformance.py",
-                "tests/phase/test_rates.py"]  # fmt: skip
+OBJECT_TESTS = ["tests/phase/test_gauss_newton.py", "tests/phase/test_virtual_mechanism.py",
+                "tests/phase/test_lqt.py::test_propagate_holds_the_jerk", "tests/phase/test_conformance.py"]  # fmt: skip
 ENV_TESTS = ["tests/envs/test_rollout_references.py", "tests/envs/test_fixture_physics.py"]
+_FILES = {name: {t.split("::")[0] for t in tests} for name, tests in (("object", OBJECT_TESTS), ("env", ENV_TESTS))}
 
 
 def _copy_project(dest: Path) -> None:
@@ -52,9 +53,10 @@ def _failures(project: Path) -> set[str]:
                            capture_output=True, text=True)  # fmt: skip
     assert probe.stdout.strip().startswith(str(project)), probe.stdout + probe.stderr  # the copy, not the install
     junit = project / "junit.xml"
-    subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-k", "not v0",
-                    f"--junitxml={junit}", *OBJECT_TESTS, *ENV_TESTS], cwd=project, env=env, capture_output=True,
-                   timeout=1800)  # fmt: skip
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-k", "not v0",
+                          f"--junitxml={junit}", *OBJECT_TESTS, *ENV_TESTS], cwd=project, env=env,
+                         capture_output=True, text=True, timeout=1800)  # fmt: skip
+    assert run.returncode in (0, 1), f"the tests did not run (exit {run.returncode}): {run.stdout[-2000:]}{run.stderr[-2000:]}"
     failed = set()
     for case in ET.parse(junit).iter("testcase"):
         if case.find("failure") is not None or case.find("error") is not None:
@@ -84,5 +86,5 @@ def mutant_failures(tmp_path_factory):
 @pytest.mark.parametrize("name", [m[0] for m in MUTANTS])
 def test_a_kernel_mutant_fails_through_both_paths(mutant_failures, name):
     failed = mutant_failures[name]
-    assert failed & set(OBJECT_TESTS), f"{name}: no object-API test failed ({sorted(failed)})"
-    assert failed & set(ENV_TESTS), f"{name}: no env test failed ({sorted(failed)})"
+    assert failed & _FILES["object"], f"{name}: no object-API test failed ({sorted(failed)})"
+    assert failed & _FILES["env"], f"{name}: no env test failed ({sorted(failed)})"
