@@ -18,18 +18,9 @@ import numpy as np
 from vf_envs.control.admittance import admittance_step
 from vf_envs.control.cartesian import osc_torque
 from vf_envs.curves._kernels import eval_point
+from vf_envs.sim.robot import robot_bias
 
-__all__ = ["fixture_tick", "robot_bias"]
-
-
-@nb.njit(cache=True, nogil=True)
-def robot_bias(qfrc_bias, jac_com, extra_weight, out):  # pragma: no cover - compiled
-    """``out`` = qfrc_bias + J_comᵀ m_h g: MuJoCo's bias forces without the operator's hand, which the person carries."""
-    for j in range(out.shape[0]):
-        acc = qfrc_bias[j]
-        for i in range(3):
-            acc += jac_com[i, j] * extra_weight[i]
-        out[j] = acc
+__all__ = ["fixture_tick"]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -54,7 +45,7 @@ def fixture_tick(guides, moving, filtered, alpha, rates, breaks, c0, c1, c2, pha
         mu_out: (3,) receives μ(s).
         qfrc_bias, jac_com, extra_weight: MuJoCo's bias forces and the
             correction J_comᵀ m_h g that removes the operator's hand from them
-            (:func:`robot_bias`, :meth:`vf_envs.sim.robot.PandaSim.weight_correction`).
+            (:func:`vf_envs.sim.robot.robot_bias`, :meth:`vf_envs.sim.robot.PandaSim.weight_correction`).
         jac, jminv, q, qd, x, rot, rot_des, q_home, gains, tau_limit, tau:
             as in :func:`osc_torque`, which also compensates ``force``.
     """

@@ -94,7 +94,6 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
     kernel, propagation, guides = ints[I_KERNEL], ints[I_PROPAGATION], ints[I_GUIDES] != 0
     length = reals[R_LENGTH]
     nq = q_home.shape[0]
-    buf = np.empty((3, 3))
     lever = np.empty(3)
     spin = np.empty(3)
     jacp_addr, jacr_addr = jac.ctypes.data, jac[3:].ctypes.data
@@ -157,11 +156,10 @@ def run_ticks(m, d, k, n, resume, ints, reals, phase, filt, kparams, breaks, c0,
                 ints[I_SINCE] = (ints[I_SINCE] + 1) % n_updater
             if ints[I_EXTRA_MASS] != 0:
                 mj_jacBodyCom(m, d, jac_com.ctypes.data, 0, ints[I_HANDLE])
-            for i in range(3):
-                buf[0, i] = phase[P_CUR_S + i]
             fixture_tick(guides, ints[I_RELATIVE] != 0, ints[I_FILTER] != 0, reals[R_ALPHA], filt, breaks, c0, c1, c2,
-                         buf[0], force, ad, bd, mbk, adm, mu, jac, jminv, qfrc_bias, jac_com, extra_weight, q_meas,
-                         qd_meas, meas[0], site_rot, rot_des, q_home, gains, tau_limit, tau)  # fmt: skip
+                         phase[P_CUR_S : P_CUR_S + 3], force, ad, bd, mbk, adm, mu, jac, jminv, qfrc_bias, jac_com,
+                         extra_weight, q_meas, qd_meas, meas[0], site_rot, rot_des, q_home, gains, tau_limit,
+                         tau)  # fmt: skip
         for i in range(3):
             lever[i] = truth[0, i] - xipos[i]
         hand_step(ints[I_HAND_MODE] != 0, reals[R_HAND_W], reals[R_PHYSICS_DT], reals[R_HAND_K], reals[R_HAND_B],

@@ -20,7 +20,7 @@ from vf_envs.curves import Curve
 from vf_envs.errors import VFError
 from vf_envs.sim.panda import EE_SITE, FT_SITE, HANDLE_BODY, JOINT_NAMES, TARGET_BODY, build_scene, panda_data
 
-__all__ = ["PandaSim"]
+__all__ = ["PandaSim", "robot_bias"]
 
 
 class PandaSim:
@@ -118,7 +118,9 @@ class PandaSim:
         if self.extra_mass == 0.0:
             return bias
         mujoco.mj_jacBodyCom(self.model, self.data, self._jac_com, None, self.handle_id)
-        return bias + self._jac_com.T @ self._extra_weight
+        out = np.empty_like(bias)
+        robot_bias(bias, self._jac_com, self._extra_weight, out)
+        return out
 
     def ee_velocity(self) -> np.ndarray:
         """Linear velocity of site ``ee`` [m/s] (uses the last :meth:`jacobians`)."""
@@ -218,6 +220,16 @@ class PandaSim:
         d.qpos[:] = saved
         mujoco.mj_forward(m, d)
         return q, err
+
+
+@nb.njit(cache=True, nogil=True)
+def robot_bias(qfrc_bias, jac_com, extra_weight, out):  # pragma: no cover - compiled
+    """``out`` = qfrc_bias + J_comᵀ m_h g: MuJoCo's bias forces without the operator's hand, which the person carries."""
+    for j in range(out.shape[0]):
+        acc = qfrc_bias[j]
+        for i in range(3):
+            acc += jac_com[i, j] * extra_weight[i]
+        out[j] = acc
 
 
 @nb.njit(cache=True, nogil=True)
