@@ -1,10 +1,11 @@
-"""The kernels are cached on disk, and the cache is keyed on every kernel file (vf_envs._numba_cache)."""
+"""The kernels are cached on disk, in a directory keyed on every kernel file (vf_envs._numba_cache)."""
 
 import os
 import shutil
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 from numba.core.registry import CPUDispatcher
@@ -25,14 +26,40 @@ def _dispatchers():
                 yield f"{info.name}.{name}", value
 
 
-def test_every_kernel_is_cached_with_the_package_stamp():
+def test_every_kernel_is_cached_in_the_directory_of_the_digest():
     found = dict(_dispatchers())
     assert "vf_envs.envs._ticks.run_ticks" in found and len(found) >= 15
+    assert _numba_cache.CACHE_DIR.name.endswith(_numba_cache.kernel_digest()[:20])
     for name, dispatcher in found.items():
-        assert dispatcher._cache is not None and hasattr(dispatcher._cache, "_impl"), f"{name} is not cached"
-        locator = dispatcher._cache._impl._locator
-        assert isinstance(locator, _numba_cache.PackageStampLocator), (name, type(locator))
-        assert locator.get_source_stamp()[1] == _numba_cache.kernel_digest()
+        assert dispatcher._cache is not None and hasattr(dispatcher._cache, "cache_path"), f"{name} is not cached"
+        assert Path(dispatcher._cache.cache_path).is_relative_to(_numba_cache.CACHE_DIR), name
+
+
+def test_a_function_of_ones_own_keeps_numbas_cache(tmp_path, monkeypatch):
+    """The package sets numba's cache directory only while it decorates its own kernels."""
+    import numba
+    from numba.core import config
+
+    assert config.CACHE_DIR == os.environ.get("NUMBA_CACHE_DIR", "")
+    module = tmp_path / "own_kernel.py"
+    module.write_text("import numba\n\n@numba.njit(cache=True)\ndef twice(x):\n    return 2 * x\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import own_kernel
+
+    assert own_kernel.twice(3) == 6 and isinstance(own_kernel.twice, numba.core.registry.CPUDispatcher)
+    assert not Path(own_kernel.twice._cache.cache_path).is_relative_to(_numba_cache.CACHE_DIR)
+
+
+def test_earlier_digests_are_pruned(tmp_path):
+    base = tmp_path / "cache"
+    dirs = [base / f"numba-{i}" for i in range(5)]
+    for i, d in enumerate(dirs):
+        d.mkdir(parents=True)
+        os.utime(d, (1000 + i, 1000 + i))
+    (base / "unrelated").mkdir()
+    _numba_cache._prune(base, "numba-", dirs[0])
+    kept = sorted(p.name for p in base.iterdir())
+    assert kept == ["numba-0", "numba-3", "numba-4", "unrelated"]  # the current one and the two most recent others
 
 
 def test_the_digest_follows_the_kernel_files_only(tmp_path):

@@ -31,7 +31,8 @@ def test_the_loop_modes_of_the_builtin_updaters():
     assert _loop_modes(make_updater("gn"))[:2] == (kernels["gn"], props["acceleration"])
     assert _loop_modes(make_updater("vm"))[:2] == (kernels["vm"], props["acceleration"])
     assert _loop_modes(make_updater("gc"))[0] == kernels["none"]
-    assert _loop_modes(make_updater("lqt"))[:2] == (kernels["python"], props["jerk"])
+    assert _loop_modes(make_updater("lqt"))[:2] == (kernels["lqt"], props["jerk"])
+    assert _loop_modes(make_updater("lqt", solver="batch", horizon=20))[:2] == (kernels["python"], props["jerk"])
     assert _loop_modes(make_updater("lqt"))[2][K_EXACT_INPUT] == 1.0
     assert _loop_modes(make_updater("lqt", input_matrix="paper"))[2][K_EXACT_INPUT] == 0.0
     assert _loop_modes(make_updater("exact"))[:2] == (kernels["python"], props["acceleration"])
@@ -56,14 +57,14 @@ def test_an_unknown_propagation_is_asked_of_the_updater_between_updates():
 def _object_path_step(env, action):
     """One agent step written with the object API (PandaSim, JointEncoders, FixtureController, HumanHand)."""
     u = env.unwrapped
-    sim, hand, fixture, enc, updater = u.sim, u._hand, u.fixture, u._encoders, u.updater
+    sim, hand, fixture, enc, updater = u.sim, u._hand, u.fixture, u._sensors.encoders, u.updater
     a = np.clip(action, -1, 1)
     command = u._x_last + a * u.hand_reach if u.action_mode == "hand" else a * u.max_force
     noise = u._hand_noise(u._n_agent)  # the env's draws, in its order: the hand's, the F/T sensor's, the jitter
     ft_noise = u.np_random.normal(0.0, u.sensor_noise.force, (u._n_agent, 3)) if u.sensor_noise.force > 0 else None
     jitter = u._jitter(u._n_agent)
     support = -u.arm.mass * sim.model.opt.gravity
-    stats, phase, since, rows = np.zeros(2), u._phase, u._since_update, []
+    stats, phase, since, rows = np.zeros(2), u._phase, getattr(u, "_object_path_since", 0), []
     for k in range(u._n_agent):
         sim.step1()
         jac, jminv = sim.jacobians()
@@ -91,7 +92,7 @@ def _object_path_step(env, action):
         s = phase.s if updater.guides else np.nan
         mu_hat = fixture.mu_hat if updater.guides else np.full(3, np.nan)
         rows.append(np.r_[x_true, sampled, force, hand.force, s, mu_hat])
-    u._x_last, u._phase, u._since_update = x_true, phase, since
+    u._x_last, u._phase, u._object_path_since = x_true, phase, since
     return np.array(rows)
 
 
@@ -165,5 +166,5 @@ def test_an_undeclared_kernel_name_is_refused():
         def advance(self, x, xdot):
             return super().advance(x, xdot)
 
-    with pytest.raises(VFError, match=r"advance_kernel='newton' is not one of \['gn', 'none', 'python', 'vm'\]"):
+    with pytest.raises(VFError, match=r"advance_kernel='newton' is not one of \['gn', 'lqt', 'none', 'python', 'vm'\]"):
         Claims().compiled_kernels()

@@ -27,10 +27,10 @@ import warnings
 from dataclasses import dataclass
 from typing import Any
 
-import numba as nb
 import numpy as np
 import scipy.linalg as sl
 
+from vf_envs._numba_cache import kernel
 from vf_envs._validation import choice, nonnegative_weights, positive_float
 from vf_envs.errors import VFError
 
@@ -185,7 +185,7 @@ class Admittance:
         return self.position, self.velocity, self.acceleration
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def admittance_step(moving, ad, bd, m, b, k, state, force, ref, ref_d, ref_dd):  # pragma: no cover - compiled
     """In place on state = [μ̂; μ̂̇; μ̂̈; μ_prev; μ̇_prev]: one exact step.
 

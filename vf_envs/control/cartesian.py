@@ -28,9 +28,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs._validation import nonnegative_float, positive_float
 
 __all__ = ["CartesianGains", "osc_torque"]
@@ -78,7 +78,7 @@ class CartesianGains:
                          self.null_stiffness, self.null_damping, self.regularization])  # fmt: skip
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def osc_torque(jac, jminv, bias, q, qd, x, rot, x_des, xd_des, xdd_des, rot_des, q_home, gains, tau_limit, tau,
                force):  # pragma: no cover  # fmt: skip
     """Fill ``tau`` (n,) with the controller torque.
@@ -151,7 +151,7 @@ def osc_torque(jac, jminv, bias, q, qd, x, rot, x_des, xd_des, xdd_des, rot_des,
         tau[j] = acc
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def _chol_solve(chol, b):  # pragma: no cover - compiled
     """Solve (L Lᵀ) y = b for a 6x6 lower-triangular L."""
     y = np.empty(6)

@@ -30,7 +30,7 @@ import numpy as np
 from vf_envs._validation import positive_float
 from vf_envs.control.admittance import Admittance, AdmittanceConfig
 from vf_envs.control.cartesian import CartesianGains
-from vf_envs.control.loop import fixture_tick
+from vf_envs.control.loop import FixtureLoop, fixture_tick
 from vf_envs.curves import Curve
 from vf_envs.errors import VFError
 
@@ -88,6 +88,28 @@ class FixtureController:
         #: ṡ, s̈ after the low-pass (the filter's state, advanced in place by :func:`fixture_tick`).
         self._rates = np.zeros(2)
         self.rotation = np.eye(3)
+        self._loop = self._make_loop()
+
+    def _make_loop(self) -> FixtureLoop:
+        seg = self.curve.segments
+        ad, bd, mbk = self._matrices
+        return FixtureLoop(self.guides, self._relative, self.reference_cutoff is not None, self._alpha, self._rates,
+                           seg.breaks, seg.c0, seg.c1, seg.c2, ad, bd, mbk, self.admittance.state, self.mu,
+                           self.rotation, self.home, self._gain_array, self.torque_limits, self.tau)  # fmt: skip
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_loop"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._loop = self._make_loop()
+
+    def loop_state(self) -> FixtureLoop:
+        """This controller's parameters and state as :func:`~vf_envs.control.loop.fixture_tick` takes them.
+
+        The record holds the controller's own arrays: the env's compiled tick loop advances this controller.
+        """
+        return self._loop
 
     @property
     def form(self) -> str:
@@ -108,7 +130,7 @@ class FixtureController:
         """μ̂ at ``position`` at rest, the reference at μ(s0), the filter at zero; hold ``rotation``."""
         self.admittance.reset(position, reference=self.curve.position(s0))
         self._rates[:] = 0.0
-        self.rotation = np.array(rotation, dtype=np.float64)
+        self.rotation[:] = rotation
         self.mu[:] = self.curve.position(s0)
         self.tau[:] = 0.0
 
@@ -134,14 +156,5 @@ class FixtureController:
         buf = self._phase
         if self.guides:
             buf[0], buf[1], buf[2] = (phase.s, phase.sdot, phase.sddot) if hasattr(phase, "sdot") else phase
-        seg = self.curve.segments
-        ad, bd, mbk = self._matrices
-        fixture_tick(self.guides, self._relative, self.reference_cutoff is not None, self._alpha, self._rates,
-                     seg.breaks, seg.c0, seg.c1, seg.c2, buf, force, ad, bd, mbk, self.admittance.state, self.mu, jac,
-                     jminv, bias, jac_com, weight, q, qd, x, rot, self.rotation, self.home, self._gain_array,
-                     self.torque_limits, self.tau)  # fmt: skip
+        fixture_tick(self._loop, buf, force, jac, jminv, bias, jac_com, weight, q, qd, x, rot)
         return self.tau
-
-    def loop_arguments(self) -> tuple:
-        """(guides, relative, filtered, alpha, the filter's state): the fixture's flags for the compiled loop."""
-        return self.guides, self._relative, self.reference_cutoff is not None, self._alpha, self._rates

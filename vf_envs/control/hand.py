@@ -36,13 +36,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs._validation import nonnegative_float, positive_float
 
-__all__ = ["NOISE_CHANNELS", "ArmImpedance", "HumanHand"]
+__all__ = ["NOISE_CHANNELS", "ArmImpedance", "HandLoop", "HumanHand", "hand_tick"]
 
 #: White-noise inputs per tick: 3 for the tremor, 3 for the motor noise.
 NOISE_CHANNELS = 6
@@ -94,10 +95,33 @@ class ArmImpedance:
         return self.tremor_amplitude > 0.0 or self.force_noise > 0.0
 
 
-class HumanHand:
-    """Hand state and force, advanced once per physics tick."""
+class HandLoop(NamedTuple):
+    """The hand's parameters and state in the env's compiled tick loop (:meth:`HumanHand.loop_state`)."""
 
-    def __init__(self, arm: ArmImpedance, dt: float, max_force: float = 40.0, mode: str = "hand") -> None:
+    hand_mode: bool  #: the command is an intended position ("hand"), else a force ("force")
+    omega: float  #: [rad/s] the intent filter's (or the force low-pass's) bandwidth
+    dt: float  #: [s] the physics step
+    stiffness: float  #: [N/m] the arm's impedance
+    damping: float  #: [N s/m]
+    max_force: float  #: [N] the force limit
+    max_rate: float  #: [N/s] the force-rate limit
+    noise: np.ndarray  #: (6,) the noise coefficients
+    command: np.ndarray  #: (3,) :attr:`HumanHand.command`
+    state: np.ndarray  #: (8, 3) :attr:`HumanHand.state`
+    previous: np.ndarray  #: (3,) the last tick's noise-free force, for its rate
+    support: np.ndarray  #: (3,) :attr:`HumanHand.support`
+    stats: np.ndarray  #: (2,) :attr:`HumanHand.stats`
+
+
+class HumanHand:
+    """Hand state and force, advanced once per physics tick.
+
+    ``gravity`` [m/s²]: the hand's weight on the handle, m_h g, is carried by
+    the person (:attr:`support`).
+    """
+
+    def __init__(self, arm: ArmImpedance, dt: float, max_force: float = 40.0, mode: str = "hand",
+                 gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)) -> None:  # fmt: skip
         self.arm = arm
         self.dt = positive_float("dt", dt)
         self.max_force = positive_float("max_force", max_force)
@@ -116,6 +140,19 @@ class HumanHand:
         self.state = np.zeros((8, 3))
         self._previous = np.zeros(3)
         self._quiet = np.zeros(NOISE_CHANNELS)
+        #: The command of the current agent step: intended position [m] or force [N].
+        self.command = np.zeros(3)
+        #: The force that carries the hand's weight, -m_h g [N].
+        self.support = -arm.mass * np.asarray(gravity, dtype=np.float64)
+        #: Accumulated [|F_h|², |dF_h/dt|] of the noise-free force since the caller zeroed it.
+        self.stats = np.zeros(2)
+
+    def loop_state(self) -> HandLoop:
+        """The record of the env's compiled tick loop (:class:`HandLoop`): this hand's own arrays."""
+        arm = self.arm
+        return HandLoop(self.mode == "hand", self._omega, self.dt, arm.stiffness, arm.damping, self.max_force,
+                        arm.max_force_rate, self._noise, self.command, self.state, self._previous, self.support,
+                        self.stats)  # fmt: skip
 
     @property
     def position(self) -> np.ndarray:
@@ -136,7 +173,7 @@ class HumanHand:
         """Hand at ``position``, at rest, no force, noise states at zero."""
         self.state[:] = 0.0
         self.state[0] = position
-        self._previous = np.zeros(3)
+        self._previous[:] = 0.0
 
     def step(self, command: np.ndarray, x: np.ndarray, xdot: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
         """Advance one tick; return the force on the handle F_h (3,) [N].
@@ -180,7 +217,19 @@ class HumanHand:
         _wrench(self.state[3], self.state[7], self._previous, support, lever, self.dt, wrench, stats)
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
+def hand_tick(hand, x, xdot, xi, lever, wrench):  # pragma: no cover - compiled
+    """One tick of the hand of record ``hand`` (:class:`HandLoop`): :meth:`HumanHand.step_applied`.
+
+    With the hand's own command, support and stats; ``xi`` the tick's
+    standard-normal draws, ``lever`` the EE from the handle's centre of mass.
+    """
+    _step(hand.hand_mode, hand.omega, hand.dt, hand.stiffness, hand.damping, hand.max_force, hand.max_rate,
+          hand.command, x, xdot, hand.state, xi, hand.noise)  # fmt: skip
+    _wrench(hand.state[3], hand.state[7], hand.previous, hand.support, lever, hand.dt, wrench, hand.stats)
+
+
+@kernel
 def _step(hand_mode, w, dt, stiffness, damping, max_force, max_rate, command, x, xdot, state, xi, noise):  # pragma: no cover
     """In place: intent filter (or force low-pass), impedance, saturation, rate limit, noise."""
     pos, vel, filt, force = state[0], state[1], state[2], state[3]
@@ -217,7 +266,7 @@ def _step(hand_mode, w, dt, stiffness, damping, max_force, max_rate, command, x,
         force[i] = smooth[i] + tremor + noise[5] * magnitude * state[6, i]
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def _wrench(force, smooth, previous, support, lever, dt, wrench, stats):  # pragma: no cover - compiled
     fx, fy, fz = force[0] + support[0], force[1] + support[1], force[2] + support[2]
     wrench[0], wrench[1], wrench[2] = fx, fy, fz

@@ -12,64 +12,89 @@ compensation it commands the robot's own bias torques.
 
 from __future__ import annotations
 
-import numba as nb
+from typing import NamedTuple
+
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs.control.admittance import admittance_step
 from vf_envs.control.cartesian import osc_torque
 from vf_envs.curves._kernels import eval_point
 from vf_envs.sim.robot import robot_bias
 
-__all__ = ["fixture_tick"]
+__all__ = ["FixtureLoop", "fixture_tick"]
 
 
-@nb.njit(cache=True, nogil=True)
-def fixture_tick(guides, moving, filtered, alpha, rates, breaks, c0, c1, c2, phase, force, ad, bd, mbk, adm, mu_out,
-                 jac, jminv, qfrc_bias, jac_com, extra_weight, q, qd, x, rot, rot_des, q_home, gains, tau_limit,
-                 tau):  # pragma: no cover  # fmt: skip
-    """Torques ``tau`` for one tick; ``adm`` (:attr:`Admittance.state`), ``mu_out`` (μ) and ``rates`` in place.
+class FixtureLoop(NamedTuple):
+    """A fixture controller's parameters and state, as :func:`fixture_tick` reads and writes them.
+
+    Built by :meth:`FixtureController.loop_state <vf_envs.control.FixtureController.loop_state>`
+    from the controller's own arrays, which the tick updates in place.
+    """
+
+    guides: bool  #: False under gravity compensation ("gc"): the tick commands the robot's bias torques only
+    relative: bool  #: the relative admittance form (μ̇, μ̈ from the phase), else eq. 17 as printed
+    filtered: bool  #: ṡ and s̈ are low-passed first (relative form; docs/design.md §7.3)
+    alpha: float  #: the low-pass coefficient
+    rates: np.ndarray  #: (2,) the low-pass's state: the filtered ṡ, s̈
+    breaks: np.ndarray  #: the curve's Bézier segments (:attr:`vf_envs.curves.Curve.segments`)
+    c0: np.ndarray
+    c1: np.ndarray
+    c2: np.ndarray
+    ad: np.ndarray  #: :attr:`Admittance.matrices <vf_envs.control.admittance.Admittance.matrices>`
+    bd: np.ndarray
+    mbk: np.ndarray
+    admittance: np.ndarray  #: (5, 3) :attr:`Admittance.state <vf_envs.control.admittance.Admittance.state>`
+    mu: np.ndarray  #: (3,) receives μ(s)
+    rotation: np.ndarray  #: (3, 3) the EE orientation held
+    home: np.ndarray  #: (n,) the null-space posture [rad]
+    gains: np.ndarray  #: :meth:`CartesianGains.as_array <vf_envs.control.CartesianGains.as_array>`
+    tau_limit: np.ndarray  #: (n,) the joint torque limits [N m]
+    tau: np.ndarray  #: (n,) receives the torques [N m]
+
+
+@kernel
+def fixture_tick(fx, phase, force, jac, jminv, qfrc_bias, jac_com, extra_weight, q, qd, x, rot):  # pragma: no cover
+    """Torques ``fx.tau`` for one tick; ``fx.admittance``, ``fx.mu`` (μ) and ``fx.rates`` in place.
 
     Args:
-        guides: False under gravity compensation ("gc"): ``tau`` is the
-            robot's own bias torques, clipped to ``tau_limit``, and nothing
-            else is touched.
-        moving: use the relative admittance form (μ̇, μ̈ from ``phase``).
-        filtered, alpha, rates: in the relative form with ``filtered``, ṡ and
-            s̈ are low-passed first, ``rates`` += alpha (rate - ``rates``)
-            (the filter of docs/design.md §7.3; ``rates`` its state (2,)).
-        breaks, c0, c1, c2: the curve's Bézier segments.
+        fx: the controller (:class:`FixtureLoop`). Without a fixture
+            (``fx.guides`` False), ``tau`` is the robot's own bias torques,
+            clipped to ``tau_limit``, and nothing else is touched. In the
+            relative form with ``filtered``, ṡ and s̈ are low-passed first,
+            ``rates`` += alpha (rate - ``rates``).
         phase: the updater's [s, ṡ, s̈].
         force: measured force F (3,) [N].
-        ad, bd, mbk: :attr:`Admittance.matrices`.
-        adm: admittance state (5, 3), updated.
-        mu_out: (3,) receives μ(s).
         qfrc_bias, jac_com, extra_weight: MuJoCo's bias forces and the
             correction J_comᵀ m_h g that removes the operator's hand from them
             (:func:`vf_envs.sim.robot.robot_bias`, :meth:`vf_envs.sim.robot.PandaSim.weight_correction`).
-        jac, jminv, q, qd, x, rot, rot_des, q_home, gains, tau_limit, tau:
-            as in :func:`osc_torque`, which also compensates ``force``.
+        jac, jminv, q, qd, x, rot: as in :func:`osc_torque`, which also compensates ``force``.
     """
     n = q.shape[0]
     bias = np.empty(n)
     robot_bias(qfrc_bias, jac_com, extra_weight, bias)
-    if not guides:
+    tau, tau_limit = fx.tau, fx.tau_limit
+    if not fx.guides:
         for j in range(n):
             tau[j] = min(max(bias[j], -tau_limit[j]), tau_limit[j])
         return
+    moving, rates, alpha = fx.relative, fx.rates, fx.alpha
     sd, sdd = phase[1], phase[2]
-    if moving and filtered:
+    if moving and fx.filtered:
         rates[0] += alpha * (sd - rates[0])
         rates[1] += alpha * (sdd - rates[1])
         sd, sdd = rates[0], rates[1]
     ev = np.empty((3, 3))
-    eval_point(breaks, c0, c1, c2, phase[0], ev)
+    eval_point(fx.breaks, fx.c0, fx.c1, fx.c2, phase[0], ev)
     ref_d = np.zeros(3)
     ref_dd = np.zeros(3)
     if moving:
         for i in range(3):
             ref_d[i] = ev[1, i] * sd
             ref_dd[i] = ev[2, i] * sd * sd + ev[1, i] * sdd
-    admittance_step(moving, ad, bd, mbk[0], mbk[1], mbk[2], adm, force, ev[0], ref_d, ref_dd)
+    adm, mbk = fx.admittance, fx.mbk
+    admittance_step(moving, fx.ad, fx.bd, mbk[0], mbk[1], mbk[2], adm, force, ev[0], ref_d, ref_dd)
     for i in range(3):
-        mu_out[i] = ev[0, i]
-    osc_torque(jac, jminv, bias, q, qd, x, rot, adm[0], adm[1], adm[2], rot_des, q_home, gains, tau_limit, tau, force)
+        fx.mu[i] = ev[0, i]
+    osc_torque(jac, jminv, bias, q, qd, x, rot, adm[0], adm[1], adm[2], fx.rotation, fx.home, fx.gains, tau_limit,
+               tau, force)  # fmt: skip

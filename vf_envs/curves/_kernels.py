@@ -11,14 +11,15 @@ representation and is the reference they are tested against.
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from vf_envs._numba_cache import kernel
 
 __all__ = ["NEAREST_CAP", "bernstein_into", "eval_many", "eval_point", "nearest_candidates", "nearest_many",
            "refine_nearest"]
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def bernstein_into(coef, j, u, out, row):  # pragma: no cover - compiled
     """out[row, :] = Σ_i coef[j, i] b_{i,n-1}(u), for u in [0, 1].
 
@@ -56,7 +57,7 @@ def bernstein_into(coef, j, u, out, row):  # pragma: no cover - compiled
             out[row, d] = acc * scale
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def _locate(breaks, s):  # pragma: no cover - compiled
     m = breaks.shape[0] - 1
     j = np.searchsorted(breaks, s, side="right") - 1
@@ -72,7 +73,7 @@ def _locate(breaks, s):  # pragma: no cover - compiled
     return j, u
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def eval_point(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
     """out[0], out[1], out[2] = μ(s), μ'(s), μ''(s) for a scalar s [m]."""
     lo = breaks[0]
@@ -92,7 +93,7 @@ def eval_point(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
     bernstein_into(c2, j, u, out, 2)
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def eval_many(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
     """out[k] = (μ, μ', μ'')(s[k]) for a 1-D array s; out has shape (n, 3, 3)."""
     tmp = np.empty((3, 3))
@@ -103,7 +104,7 @@ def eval_many(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
                 out[k, r, d] = tmp[r, d]
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def refine_nearest(breaks, c0, c1, c2, x, s, lo, hi, tol):  # pragma: no cover - compiled
     """The local minimum of ½|x - μ(s)|² in [lo, hi] from ``s``: safeguarded Newton steps, bisection fallback.
 
@@ -134,7 +135,7 @@ def refine_nearest(breaks, c0, c1, c2, x, s, lo, hi, tol):  # pragma: no cover -
 NEAREST_CAP = 16
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, x, tie_tolerance, tol, out_s, out_d):  # pragma: no cover
     """The refined local minima of |x - μ(s)| near the global one, best first; (their count, flat).
 
@@ -191,7 +192,7 @@ def nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, x, tie_tolerance, tol
     return k, flat
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def nearest_many(breaks, c0, c1, c2, s_grid, p_grid, xs, tie_tolerance, tol, out):  # pragma: no cover - compiled
     """out[k] = the global nearest s of xs[k] (:func:`nearest_candidates`' best) for every row of xs (n, 3)."""
     cand_s = np.empty(NEAREST_CAP)

@@ -21,9 +21,9 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs._validation import choice, points_array, positive_float, times_array
 from vf_envs.errors import VFError
 
@@ -143,7 +143,7 @@ def _arclength_samples(pts: np.ndarray, seg: np.ndarray, spacing: float, total: 
     return pts[i] + frac[:, None] * (pts[i + 1] - pts[i]), i + frac
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def _chord_samples(pts, spacing, rtol, out, index):  # pragma: no cover - compiled
     """Chord SS into ``out``/``index``; returns the number of samples M.
 

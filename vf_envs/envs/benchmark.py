@@ -6,9 +6,9 @@ import time
 from typing import Any
 
 import mujoco
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs.envs.vf_env import VirtualFixtureEnv
 from vf_envs.sim.mjc import mj_jacSite, mj_solveM, mj_step1, mj_step2
 
@@ -55,7 +55,7 @@ def raw_real_time_factor(env: VirtualFixtureEnv, steps: int) -> float:
     return steps * m.opt.timestep / (time.perf_counter() - t0)
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def _physics_ticks(m, d, n, jacobians, jac, jminv, site, ctrl, bias):  # pragma: no cover - compiled
     """``n`` physics ticks from compiled code: mj_step1, (the EE Jacobians,) bias torques, mj_step2."""
     for _ in range(n):

@@ -28,12 +28,11 @@ from vf_envs.envs.observation import OBS, OBSERVATIONS, goal_dict, goal_space
 from vf_envs.envs.tasks import Task, make_task
 from vf_envs.errors import VFError
 from vf_envs.phase import PhaseUpdater, available_updaters, make_updater
-from vf_envs.phase.base import PhaseState
 from vf_envs.sim.panda import panda_data
 from vf_envs.sim.render import CURVE_SPACING, Markers, SceneRenderer, cylinder_exit
 from vf_envs.sim.robot import PandaSim
-from vf_envs.sim.safety import SafetyLimits, SafetyStop, safety_limits, stop_from
-from vf_envs.sim.sensors import JointEncoders, SensorNoise, sensor_noise_config
+from vf_envs.sim.safety import SafetyLimits, SafetyStop, safety_limits
+from vf_envs.sim.sensors import Measurements, SensorNoise, sensor_noise_config
 
 __all__ = ["RECORD_FIELDS", "VirtualFixtureEnv"]
 
@@ -312,9 +311,8 @@ class VirtualFixtureEnv(gym.Env):
         self._n_updater = _ratio("updater_dt", self.updater.dt, self.control_dt, "control_dt")
 
         self.hand_reach = positive_float("hand_reach", hand_reach)
-        # The operator's hand owns its arm, force limit and mode (env.arm, .max_force, .action_mode read them).
-        self._hand = HumanHand(self._make_arm(operator_profile), self.physics_dt,
-                               max_force=positive_float("max_force", max_force), mode=action_mode)  # fmt: skip
+        arm = self._make_arm(operator_profile)
+        max_force = positive_float("max_force", max_force)
         admittance = self._make_admittance(admittance, reference)
         self.sensor_noise = sensor_noise_config(sensor_noise)
         self.observe_phase = boolean("observe_phase", observe_phase)
@@ -332,6 +330,9 @@ class VirtualFixtureEnv(gym.Env):
 
         # Simulation, built once and reused by every reset.
         self.sim = PandaSim(self.curve, timestep=self.physics_dt)
+        # The operator's hand owns its arm, force limit and mode (env.arm, .max_force, .action_mode read them).
+        self._hand = HumanHand(arm, self.physics_dt, max_force=max_force, mode=action_mode,
+                               gravity=tuple(self.sim.model.opt.gravity))  # fmt: skip
         self.origin = self.curve.samples.mean(axis=0)
         self._home = np.array(panda_data().home)
         self._vel_limit = 3.0 * np.array(panda_data().velocity_limits)
@@ -342,9 +343,11 @@ class VirtualFixtureEnv(gym.Env):
         self.fixture = FixtureController(self.curve, guides=self.updater.guides, admittance=admittance, gains=gains,
                                          dt=self.control_dt, reference_cutoff=reference_cutoff,
                                          torque_limits=self.sim.torque_limits, home=self._home)  # fmt: skip
-        self._encoders = JointEncoders(self.sensor_noise, self.physics_dt)
+        self._sensors = Measurements(self.sensor_noise, self.physics_dt)
         self._no_noise = np.zeros((self._n_agent, NOISE_CHANNELS))
-        self._setup_loop()
+        self._no_ft_noise = np.zeros((self._n_agent, 3))
+        self._no_jitter = np.zeros(self._n_agent)
+        self._loop = self._make_loop()
         camera = self.task.camera if camera is None else camera
         SceneRenderer(self.sim.model, np.zeros((0, 3)), width, height, camera)  # validates the arguments
         self._width, self._height, self._camera = int(width), int(height), camera
@@ -448,8 +451,9 @@ class VirtualFixtureEnv(gym.Env):
         before that reset raises.
         """
         arm = self._make_arm(profile)
-        self._hand = HumanHand(arm, self.physics_dt, max_force=self.max_force, mode=self.action_mode)
-        self._setup_loop()
+        self._hand = HumanHand(arm, self.physics_dt, max_force=self.max_force, mode=self.action_mode,
+                               gravity=tuple(self.sim.model.opt.gravity))  # fmt: skip
+        self._loop = self._make_loop()
         self.__dict__.pop("_phase", None)  # the running episode had the old arm: a reset is due
 
     # ---------------------------------------------------------------- gym API
@@ -462,19 +466,14 @@ class VirtualFixtureEnv(gym.Env):
         super().reset(seed=seed)
         sim = self.sim
         sim.reset(self._q_start, hand_mass=self.arm.mass)
-        self._encoders.reset(self._q_start)
         s0 = self.task.start_phase(self.curve)
         x0 = sim.ee_position()
+        self._sensors.reset(self._q_start, x0)
         self._phase = self.updater.reset(self.curve, s0)
         self._diagnostics = None
-        self._since_update = 0
         self.fixture.reset(x0, s0, self._rotation)
         self._hand.reset(x0)
-        self._force = np.zeros(3)
-        self._truth[:], self._meas[:] = (x0, np.zeros(3)), (x0, np.zeros(3))
-        self._ints[_ticks.I_EXTRA_MASS] = sim.extra_mass != 0.0
-        self._ints[_ticks.I_STEPS] = 0
-        self._safety_state[:] = 0.0
+        self._loop.reset()
         self._safety_stop: SafetyStop | None = None
         self._error_sum, self._error_count, self._error_min = 0.0, 0, math.inf
         self._target = np.asarray(self.task.target(self.curve, 0.0), dtype=np.float64)
@@ -504,13 +503,20 @@ class VirtualFixtureEnv(gym.Env):
         hand_noise = self._hand_noise(n)
         ft_noise = self._ft_noise(-(-n // self._n_control))
         jitter = self._jitter(n)
-        rec = np.empty((n, _ticks.N_REC, 3)) if self.record else self._no_record
-        done, failure = self._run_ticks(n, command, hand_noise, ft_noise, jitter, rec)
-        if failure:
-            self._failure = failure
-        x_true, x, xd = self._truth[0].copy(), self._meas[0].copy(), self._meas[1].copy()
-        stats = self._stats
-        force_sum, rate_sum = stats
+        rec = np.empty((n, _ticks.N_REC, 3)) if self.record else None
+        self._hand.command[:] = command
+        loop = self._loop
+        done, status = loop.run(n, self._target, hand_noise, ft_noise, jitter, rec)
+        if self.updater.guides:
+            self._phase, self._diagnostics = loop.phase, loop.diagnostics
+        if status == _ticks.NON_FINITE:
+            self._failure = "physics diverged (non-finite state)"
+        elif status == _ticks.SAFETY_STOP:
+            self._safety_stop = loop.safety_stop()
+            self._failure = str(self._safety_stop)
+        sensors = self._sensors
+        x_true, x, xd = sensors.truth[0].copy(), sensors.measured[0].copy(), sensors.measured[1].copy()
+        force_sum, rate_sum = self._hand.stats
         qd = sim.data.qvel
         if self._failure is None:
             if not np.isfinite(qd).all() or (np.abs(sim.qd) > self._vel_limit).any():
@@ -578,108 +584,10 @@ class VirtualFixtureEnv(gym.Env):
             self._renderer = None
 
     # --------------------------------------------------------------- the loop
-    def _setup_loop(self) -> None:
-        """The parameter and state arrays of the compiled tick loop (:mod:`vf_envs.envs._ticks`)."""
-        T, updater, fixture, hand, arm = _ticks, self.updater, self.fixture, self._hand, self.arm
-        self._kernel, self._propagation, self._kernel_params = updater.compiled_kernels()
-        ints = np.zeros(T.N_INTS, dtype=np.int64)
-        ints[T.I_N_CONTROL], ints[T.I_N_UPDATER] = self._n_control, self._n_updater
-        ints[T.I_KERNEL], ints[T.I_PROPAGATION] = self._kernel, self._propagation
-        guides, relative, filtered, alpha, self._filter_state = fixture.loop_arguments()
-        ints[T.I_GUIDES], ints[T.I_RELATIVE], ints[T.I_FILTER] = guides, relative, filtered
-        ints[T.I_ENCODERS] = self._encoders.active
-        ints[T.I_EE], ints[T.I_HANDLE], ints[T.I_FT_ADR] = self.sim.ee_id, self.sim.handle_id, self.sim._force_adr
-        ints[T.I_HAND_MODE], ints[T.I_RECORD] = self.action_mode == "hand", self.record
-        reals = np.zeros(T.N_REALS)
-        reals[T.R_CONTROL_DT], reals[T.R_UPDATER_DT], reals[T.R_PHYSICS_DT] = self.control_dt, updater.dt, self.physics_dt
-        reals[T.R_ALPHA], reals[T.R_LENGTH] = alpha, self.curve.length
-        reals[T.R_ENC_RES], reals[T.R_ENC_ALPHA] = self._encoders.resolution, self._encoders.alpha
-        reals[T.R_HAND_W], reals[T.R_HAND_K], reals[T.R_HAND_B] = hand._omega, arm.stiffness, arm.damping
-        reals[T.R_MAX_FORCE], reals[T.R_MAX_RATE] = hand.max_force, arm.max_force_rate
-        self._ints, self._reals = ints, reals
-        self._phase_buf = np.zeros(T.N_PHASE)
-        self._truth, self._meas = np.zeros((2, 3)), np.zeros((2, 3))
-        self._command, self._stats = np.zeros(3), np.zeros(2)  # stats: accumulated |F_h|² and |dF_h/dt|
-        self._support = -arm.mass * self.sim.model.opt.gravity  # the person carries their hand's weight
-        self._no_record = np.zeros((1, T.N_REC, 3))
-        self._no_ft_noise = np.zeros((self._n_agent, 3))
-        self._no_jitter, self._sampled = np.zeros(self._n_agent), np.zeros(3)
-        ints[T.I_SAFETY] = self.safety is not None
-        self._safety_limits = self.safety.as_array() if self.safety is not None else np.zeros((10, 7))
-        self._safety_state, self._safety_out = np.zeros((2, 7)), np.zeros(4)
-        self._bind_views()
-
-    def _bind_views(self) -> None:
-        """Views of the simulator's arrays the loop reads and writes (valid while ``self.sim`` lives)."""
-        sim = self.sim
-        d, enc = sim.data, self._encoders
-        self._views = {
-            "qpos": d.qpos, "qvel": d.qvel, "site_x": d.site_xpos[sim.ee_id],
-            "site_rot": d.site_xmat[sim.ee_id].reshape(3, 3), "xipos": d.xipos[sim.handle_id],
-            "qfrc_bias": d.qfrc_bias, "sensordata": d.sensordata, "ft_rot": d.site_xmat[sim.ft_id], "ctrl": d.ctrl,
-            "wrench": d.xfrc_applied[sim.handle_id],
-            "q_meas": enc.state[2] if enc.active else d.qpos[:7], "qd_meas": enc.state[3] if enc.active else d.qvel[:7],
-            "qacc": d.qacc,
-        }  # fmt: skip
-
-    def _run_ticks(self, n: int, command: np.ndarray, hand_noise: np.ndarray, ft_noise: np.ndarray,
-                   jitter: np.ndarray, rec: np.ndarray) -> tuple[int, str]:  # fmt: skip
-        """The physics ticks of one agent step (:func:`vf_envs.envs._ticks.run_ticks`); (ticks done, failure or "")."""
-        sim, fixture, hand, updater, phase = self.sim, self.fixture, self._hand, self.updater, self._phase_buf
-        m, d = sim.model, sim.data
-        ints, reals = self._ints, self._reals
-        ints[_ticks.I_DONE] = 0
-        ints[_ticks.I_SINCE] = self._since_update
-        if updater.guides:  # the updater's state and, in use, the phase (as left by reset or the last step)
-            st = updater.state
-            phase[_ticks.P_S], phase[_ticks.P_SD], phase[_ticks.P_SDD] = st.s, st.sdot, st.sddot
-            phase[_ticks.P_JERK] = updater.held_jerk
-            ph = self._phase
-            phase[_ticks.P_CUR_S], phase[_ticks.P_CUR_SD], phase[_ticks.P_CUR_SDD] = ph.s, ph.sdot, ph.sddot
-        self._command[:] = command
-        self._stats[:] = 0.0
-        seg, adm = self.curve.segments, fixture.admittance
-        ad, bd, mbk = fixture._matrices
-        v = self._views
-        k, resume, failure = 0, False, ""
-        while True:
-            k, status = _ticks.run_ticks(
-                m._address, d._address, k, n, resume, ints, reals, phase, self._filter_state, self._kernel_params,
-                seg.breaks, seg.c0, seg.c1, seg.c2, v["qpos"], v["qvel"], v["site_x"], v["site_rot"], v["xipos"],
-                v["qfrc_bias"], v["sensordata"], v["ft_rot"], sim._handle_weight, v["ctrl"], v["wrench"], sim.jac,
-                sim.jminv, sim._jac_com, sim._extra_weight, self._truth, self._meas, self._encoders.state,
-                v["q_meas"], v["qd_meas"], self._force, ft_noise, ad, bd, mbk, adm.state, fixture.mu,
-                fixture.rotation, fixture.home, fixture._gain_array, fixture.torque_limits, fixture.tau,
-                self._command, hand.state, hand._noise, hand._previous, hand_noise, self._support, self._stats,
-                self._target, rec, v["qacc"], self._safety_limits, self._safety_state, self._safety_out, jitter,
-                self._sampled)  # fmt: skip
-            if status == _ticks.NEEDS_UPDATE:  # an updater without a compiled kernel (the LQT, one's own)
-                st = updater._update_trusted(self._sampled.copy(), self._meas[1].copy())
-                self._diagnostics = updater.diagnostics
-                phase[_ticks.P_S], phase[_ticks.P_SD], phase[_ticks.P_SDD] = st.s, st.sdot, st.sddot
-                phase[_ticks.P_JERK] = updater.held_jerk
-                phase[_ticks.P_CUR_S], phase[_ticks.P_CUR_SD], phase[_ticks.P_CUR_SDD] = st.s, st.sdot, st.sddot
-            elif status == _ticks.NEEDS_PROPAGATE:  # a propagation the loop does not know
-                if self._kernel != _ticks.KERNELS["python"]:  # the updater's state as the kernel left it
-                    updater.load_compiled(phase)
-                st = updater.propagate(ints[_ticks.I_SINCE] * self.control_dt)
-                phase[_ticks.P_CUR_S], phase[_ticks.P_CUR_SD], phase[_ticks.P_CUR_SDD] = st.s, st.sdot, st.sddot
-            else:
-                if status == _ticks.NON_FINITE:
-                    failure = "physics diverged (non-finite state)"
-                elif status == _ticks.SAFETY_STOP:
-                    self._safety_stop = stop_from(self._safety_out, self.sim.time)
-                    failure = str(self._safety_stop)
-                break
-            resume = True
-        self._since_update = int(ints[_ticks.I_SINCE])
-        if updater.guides:
-            self._phase = PhaseState(float(phase[_ticks.P_CUR_S]), float(phase[_ticks.P_CUR_SD]),
-                                     float(phase[_ticks.P_CUR_SDD]))  # fmt: skip
-            if self._kernel != _ticks.KERNELS["python"]:  # the compiled kernel advanced the updater
-                updater.load_compiled(phase)
-                self._diagnostics = updater.diagnostics
-        return int(ints[_ticks.I_DONE]), failure
+    def _make_loop(self) -> _ticks.TickLoop:
+        """The compiled tick loop over this env's simulator, sensors, fixture, hand and updater."""
+        return _ticks.TickLoop(self.sim, self._sensors, self.fixture, self._hand, self.updater, self.safety,
+                               self._n_control, self._n_updater, self.control_dt, self.record)  # fmt: skip
 
     def _ft_noise(self, rows: int) -> np.ndarray:
         """The F/T sensor's noise for ``rows`` control ticks [N] (zeros without)."""
@@ -705,7 +613,7 @@ class VirtualFixtureEnv(gym.Env):
         obs[OBS.ee_position] = x - self.origin
         obs[OBS.ee_velocity] = xd
         obs[OBS.target] = self._target - self.origin
-        obs[OBS.force] = self._force
+        obs[OBS.force] = self._sensors.force
         if self.observe_phase:
             ph = self._phase
             obs[OBS.phase] = (ph.s / self.curve.length, ph.sdot, ph.sddot) if self.updater.guides else (0.0, 0.0, 0.0)
@@ -757,7 +665,7 @@ class VirtualFixtureEnv(gym.Env):
     def _info(self, error: float, terms: dict[str, float]) -> dict[str, Any]:
         info: dict[str, Any] = {
             "tracking_error": error,
-            "force": self._force.copy(),
+            "force": self._sensors.force.copy(),
             "hand_force": self._hand.force.copy(),
             "hand_intent": self._intent.copy(),
             "time": self.sim.time,
@@ -823,10 +731,7 @@ class VirtualFixtureEnv(gym.Env):
     def _store_chunk(self, rec: np.ndarray, n: int) -> None:
         if n == 0:
             return
-        rows = {"x": _ticks.REC_X, "xdot": _ticks.REC_XDOT, "x_true": _ticks.REC_X_TRUE, "force": _ticks.REC_FORCE,
-                "hand_force": _ticks.REC_HAND, "mu": _ticks.REC_MU, "mu_hat": _ticks.REC_MU_HAT,
-                "mu_hat_acc": _ticks.REC_MU_HAT_ACC, "target": _ticks.REC_TARGET}  # fmt: skip
-        chunk = {k: rec[:n, row] for k, row in rows.items()}
+        chunk = {k: rec[:n, row] for k, row in _ticks.REC_FIELDS.items()}
         for i, k in enumerate(("s", "sdot", "sddot")):
             chunk[k] = rec[:n, _ticks.REC_PHASE, i]
         t_end = self.sim.time
@@ -851,7 +756,8 @@ class VirtualFixtureEnv(gym.Env):
 
     # --------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
-        state = {k: v for k, v in self.__dict__.items() if k not in ("sim", "_renderer", "_views")}
+        state = {k: v for k, v in self.__dict__.items() if k not in ("sim", "_renderer", "_loop")}
+        state["_loop_state"] = self._loop.state()
         sim = self.sim
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
         physics = np.empty(mujoco.mj_stateSize(sim.model, spec))
@@ -870,4 +776,6 @@ class VirtualFixtureEnv(gym.Env):
         mujoco.mj_forward(m, d)  # derived quantities (rendering, accessors) ...
         mujoco.mj_setState(m, d, physics, spec)  # ... without touching the solver's warm start
         d.sensordata[:] = sensordata  # the F/T reading of the last completed step
-        self._bind_views()
+        loop_state = self.__dict__.pop("_loop_state")
+        self._loop = self._make_loop()
+        self._loop.restore(loop_state)

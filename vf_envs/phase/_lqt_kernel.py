@@ -11,21 +11,104 @@ z_{k+1} = A z_k + B u_k. Cost Σ_k f_kᵀ Q f_k + R Σ_k u_k², with
 f_k = [x_k - μ(s_k); ẋ - μ'(s_k) ṡ_k; s̈_k] and Q = diag(qp, qv, qa) (eq. 12),
 x_k = x + k h ẋ the EE position predicted over the window (h = Δt for the
 constant-velocity prediction, h = 0 to hold x, the literal reading).
+
+:func:`lqt_step` is one update of the updater: the solve from the current
+state with the warm start, the committed step z_1 = A z_0 + B u_0 and the
+shift of u by one step. Its parameters are one float64 array (the ``L_*``
+layout, :func:`lqt_parameters`) and everything it keeps between updates is
+one work array (the ``W_*`` layout, :func:`work_size`): the LQT object and
+the env's compiled loop run it on the same arrays.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs.curves._kernels import eval_point
 
-__all__ = ["lqt_riccati_solve"]
+__all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "lqt_parameters",
+           "lqt_riccati_solve", "lqt_step", "work_size", "work_views"]
+
+# The parameters: A (3x3, row-major), B (3,), qp (3,), qv (3,), qa, r, I_MAX, Δ_min, the x prediction step h, T_W.
+L_A, L_B, L_QP, L_QV, L_QA, L_R, L_MAX_IT, L_TOL, L_LEAD, L_HORIZON = 0, 9, 12, 15, 18, 19, 20, 21, 22, 23
+N_LQT_PARAMS = 24
+# The work array: the last solve's diagnostics and the jerk it committed, then u (T-1), Z (T, 3), Ws (T, 3, 3),
+# ws (T, 3), K (T-1, 3), kff (T-1).
+W_ITERATIONS, W_RESIDUAL, W_CONVERGED, W_COST, W_JERK = range(5)
+_W_HEAD = 5
 
 
-@nb.njit(cache=True, nogil=True)
+def lqt_parameters(A, B, qp, qv, qa, r, max_iter, tol, lead, horizon) -> np.ndarray:
+    """The parameter array of :func:`lqt_step` (the ``L_*`` layout)."""
+    p = np.zeros(N_LQT_PARAMS)
+    p[L_A : L_A + 9] = np.asarray(A, dtype=np.float64).reshape(9)
+    p[L_B : L_B + 3] = B
+    p[L_QP : L_QP + 3] = qp
+    p[L_QV : L_QV + 3] = qv
+    p[L_QA], p[L_R], p[L_MAX_IT], p[L_TOL], p[L_LEAD], p[L_HORIZON] = qa, r, max_iter, tol, lead, horizon
+    return p
+
+
+def work_size(horizon: int) -> int:
+    """The length of the work array for a window of ``horizon`` states."""
+    return _W_HEAD + 20 * horizon - 5
+
+
+@kernel
+def work_views(work, T):  # pragma: no cover - compiled
+    """(u, Z, Ws, ws, K, kff): views of ``work`` for a window of T states."""
+    o = _W_HEAD
+    u = work[o : o + T - 1]
+    o += T - 1
+    Z = work[o : o + 3 * T].reshape((T, 3))
+    o += 3 * T
+    Ws = work[o : o + 9 * T].reshape((T, 3, 3))
+    o += 9 * T
+    ws = work[o : o + 3 * T].reshape((T, 3))
+    o += 3 * T
+    K = work[o : o + 3 * (T - 1)].reshape((T - 1, 3))
+    o += 3 * (T - 1)
+    kff = work[o : o + T - 1]
+    return u, Z, Ws, ws, K, kff
+
+
+@kernel
+def lqt_step(breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, out):  # pragma: no cover - compiled
+    """One LQT update from z_0 = (s, ṡ, s̈): solve, commit z_1 = A z_0 + B u_0 into out[0:3] and u_0 into out[3].
+
+    The solve (:func:`lqt_riccati_solve`) starts from the warm start u in
+    ``work``; after it u is shifted by one step (the next solve's warm
+    start) and the diagnostics and the committed jerk are stored in
+    ``work[W_ITERATIONS:W_JERK + 1]``. Returns ‖Δu‖ of the last iteration.
+    """
+    T = int(params[L_HORIZON])
+    u, Z, Ws, ws, K, kff = work_views(work, T)
+    A = params[L_A : L_A + 9].reshape((3, 3))
+    B = params[L_B : L_B + 3]
+    z0 = np.empty(3)
+    z0[0], z0[1], z0[2] = s, sd, sdd
+    it, du_norm, converged, cost = lqt_riccati_solve(
+        breaks, c0, c1, c2, z0, u, x, xd, params[L_LEAD], A, B, params[L_QP : L_QP + 3], params[L_QV : L_QV + 3],
+        params[L_QA], params[L_R], int(params[L_MAX_IT]), params[L_TOL], Z, Ws, ws, K, kff,
+    )  # fmt: skip
+    jerk = u[0]
+    for i in range(3):
+        acc = B[i] * jerk
+        for j in range(3):
+            acc += A[i, j] * z0[j]
+        out[i] = acc
+    out[3] = jerk
+    for k in range(T - 2):  # warm start: shift by one step
+        u[k] = u[k + 1]
+    work[W_ITERATIONS], work[W_RESIDUAL], work[W_CONVERGED], work[W_COST] = it, du_norm, converged, cost
+    work[W_JERK] = jerk
+    return du_norm
+
+
+@kernel
 def _stage_terms(breaks, c0, c1, c2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # pragma: no cover
     """Fill W = JᵀQJ (3x3), w = JᵀQf (3,) at state z, x predicted ``lead`` s ahead; return fᵀQf."""
     eval_point(breaks, c0, c1, c2, z[0], ev)
@@ -63,7 +146,7 @@ def _stage_terms(breaks, c0, c1, c2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # p
     return cost
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def lqt_riccati_solve(
     breaks, c0, c1, c2, z0, u, x, xd, h, A, B, qp, qv, qa, r, max_iter, tol, Z, Ws, ws, K, kff
 ):  # pragma: no cover - compiled

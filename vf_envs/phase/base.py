@@ -107,6 +107,7 @@ class PhaseUpdater(abc.ABC):
         self._curve: Curve | None = None
         self._state: PhaseState | None = None
         self._diagnostics = Diagnostics()
+        self._loop: kernels.PhaseLoop | None = None
 
     # ---------------------------------------------------------------- public
     @property
@@ -141,6 +142,7 @@ class PhaseUpdater(abc.ABC):
         self._curve = curve
         self._state = PhaseState(s0, 0.0, 0.0)
         self._diagnostics = Diagnostics()
+        self._loop = None
         self.prepare(curve, s0)
         return self._state
 
@@ -158,14 +160,59 @@ class PhaseUpdater(abc.ABC):
         return self._update_trusted(_measurement("x", x), _measurement("xdot", xdot))
 
     def _update_trusted(self, x: np.ndarray, xdot: np.ndarray) -> PhaseState:
-        """:meth:`update` without the input checks.
-
-        For callers whose x, ẋ are finite (3,) float arrays they will not
-        modify, e.g. the simulator loop.
-        """
+        """:meth:`update` without the input checks (x, ẋ: finite (3,) float arrays the caller will not modify)."""
         s, sdot, sddot = self.advance(x, xdot)
         self._state = self._clamped(s, sdot, sddot)
         return self._state
+
+    # ------------------------------------------------------- the env's loop
+    def loop_state(self) -> kernels.PhaseLoop:
+        """This updater in the env's compiled tick loop: its declared kernels and its state in their layout.
+
+        ``phase`` holds the current state, its held jerk and, as the phase in
+        use, the state itself; the loop advances it and
+        :meth:`load_compiled` takes it back. Call it after :meth:`reset` and
+        at the start of every run of the loop (the record is kept until the
+        next reset; the state is reloaded).
+        """
+        self._require_reset()
+        if self._loop is None:
+            advance, propagate, params = self.compiled_kernels()
+            seg = self._curve.segments
+            self._loop = kernels.PhaseLoop(advance, propagate, params, self.kernel_work(), float(self.dt),
+                                           float(self._curve.length), seg.breaks, seg.c0, seg.c1, seg.c2,
+                                           np.zeros(kernels.N_PHASE))  # fmt: skip
+        self._store(self._loop.phase)
+        return self._loop
+
+    def loop_update(self, loop: kernels.PhaseLoop, x: np.ndarray, xdot: np.ndarray) -> None:
+        """The loop's update in Python, for an updater without a compiled ``advance``.
+
+        :meth:`update` from x, ẋ (finite (3,) arrays, not kept); the new
+        state goes into ``loop.phase`` as the state and the phase in use.
+        """
+        self._update_trusted(x, xdot)
+        self._store(loop.phase)
+
+    def loop_propagate(self, loop: kernels.PhaseLoop, tau: float) -> None:
+        """The loop's propagation in Python, for one it has no kernel for.
+
+        :meth:`propagate` ``tau`` [s] after the last update, from the state
+        the loop left in ``loop.phase``, into its phase in use.
+        """
+        if loop.advance != kernels.ADVANCE_KERNELS["python"]:
+            self.load_compiled(loop.phase)
+        st = self.propagate(tau)
+        phase = loop.phase
+        phase[kernels.P_CUR_S], phase[kernels.P_CUR_SD], phase[kernels.P_CUR_SDD] = st.s, st.sdot, st.sddot
+
+    def _store(self, phase: np.ndarray) -> None:
+        """The state, its held jerk and, as the phase in use, the state again into ``phase``."""
+        st = self._state
+        phase[kernels.P_S] = phase[kernels.P_CUR_S] = st.s
+        phase[kernels.P_SD] = phase[kernels.P_CUR_SD] = st.sdot
+        phase[kernels.P_SDD] = phase[kernels.P_CUR_SDD] = st.sddot
+        phase[kernels.P_JERK] = self.held_jerk
 
     def propagate(self, tau: float) -> PhaseState:
         """State extrapolated ``tau`` seconds past the last update (not stored).
@@ -183,6 +230,13 @@ class PhaseUpdater(abc.ABC):
     def kernel_parameters(self) -> np.ndarray:
         """The parameters of the declared compiled kernels, (:data:`~vf_envs.phase.kernels.N_KERNEL_PARAMS`,)."""
         return np.zeros(kernels.N_KERNEL_PARAMS)
+
+    def kernel_work(self) -> np.ndarray:
+        """What the declared compiled ``advance`` keeps between updates: a float64 array the updater owns.
+
+        Empty for the stateless GN and VM; the env's loop advances the same array.
+        """
+        return _NO_WORK
 
     def compiled_kernels(self) -> tuple[int, int, np.ndarray]:
         """(advance kernel, propagate kernel, their parameters) for the env's tick loop.
@@ -241,9 +295,10 @@ class PhaseUpdater(abc.ABC):
 
     def _advanced(self, kernel: str, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
         """(s, ṡ, s̈) after one update by the compiled ``kernel`` (:func:`vf_envs.phase.kernels.step`), diagnostics set."""
-        st, seg, out = self._state, self._curve.segments, np.empty(3)
+        st, seg, out = self._state, self._curve.segments, np.empty(4)
         residual = kernels.step(kernels.ADVANCE_KERNELS[kernel], seg.breaks, seg.c0, seg.c1, seg.c2,
-                                self.kernel_parameters(), st.s, st.sdot, x, xdot, self.dt, self._curve.length, out)  # fmt: skip
+                                self.kernel_parameters(), self.kernel_work(), st.s, st.sdot, st.sddot, x, xdot,
+                                self.dt, self._curve.length, out)  # fmt: skip
         self._diagnostics = self._kernel_diagnostics(float(residual))
         return float(out[0]), float(out[1]), float(out[2])
 
@@ -257,6 +312,9 @@ class PhaseUpdater(abc.ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.config})"
+
+
+_NO_WORK = np.zeros(0)  # writeable, like an updater's own work array: one compiled signature
 
 
 def _measurement(name: str, value: Any) -> np.ndarray:

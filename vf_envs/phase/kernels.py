@@ -1,11 +1,13 @@
 """The phase arithmetic, written once (docs/design.md §1).
 
 The end-of-curve rule, one Gauss-Newton step (eq. 7), one virtual-mechanism
-step (eq. 20) and the propagation of the state between updates (s̈ held, or
+step (eq. 20), one LQT solve and its committed step (Algorithm 1, in
+:mod:`vf_envs.phase._lqt_kernel`) and the propagation of the state between updates (s̈ held, or
 the LQT's jerk held) are compiled functions here. The object API calls them
 (:meth:`PhaseUpdater.update <vf_envs.phase.PhaseUpdater.update>` and
 ``propagate``, :class:`~vf_envs.phase.GaussNewtonUpdater`,
-:class:`~vf_envs.phase.VirtualMechanismUpdater`, the LQT's ``propagate``)
+:class:`~vf_envs.phase.VirtualMechanismUpdater`, the LQT's ``advance`` and
+``propagate``)
 and so does the env's tick loop (:mod:`vf_envs.envs._ticks`), so the two
 paths are one implementation, not two kept equal by tests.
 
@@ -18,31 +20,61 @@ override the method (:func:`declared`), so a subclass that rewrites
 
 The phase layout (:data:`N_PHASE` float64 slots) is the updater's state
 (s, ṡ, s̈), its held jerk, the phase in use after propagation, and the last
-update's residual.
+update's residual. An updater's kernels read their parameters from one
+float64 array (:meth:`PhaseUpdater.kernel_parameters
+<vf_envs.phase.PhaseUpdater.kernel_parameters>`, the ``K_*`` layout) and
+keep what they carry from one update to the next in another, the updater's
+work space (:meth:`~vf_envs.phase.PhaseUpdater.kernel_work`; the LQT's
+warm start and solver arrays), shared by the object and the loop.
 """
 
 from __future__ import annotations
 
-import numba as nb
+from typing import NamedTuple
+
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs.curves._kernels import eval_point
+from vf_envs.phase._lqt_kernel import N_LQT_PARAMS, lqt_step
 
-__all__ = ["ADVANCE_KERNELS", "K_EXACT_INPUT", "N_KERNEL_PARAMS", "N_PHASE", "PROPAGATE_KERNELS", "advance",
+__all__ = ["ADVANCE_KERNELS", "K_EXACT_INPUT", "N_KERNEL_PARAMS", "N_PHASE", "PROPAGATE_KERNELS", "PhaseLoop", "advance",
            "declared", "end_rule", "gauss_newton_step", "propagate", "step"]  # fmt: skip
 
 #: Compiled kernels of ``advance``: none (the updater's Python), Gauss-Newton (eq. 7),
-#: virtual mechanism (eq. 20), no phase at all (the null updater "gc").
-ADVANCE_KERNELS = {"python": 0, "gn": 1, "vm": 2, "none": 3}
+#: virtual mechanism (eq. 20), no phase at all (the null updater "gc"), the LQT's solve (Algorithm 1).
+ADVANCE_KERNELS = {"python": 0, "gn": 1, "vm": 2, "none": 3, "lqt": 4}
 #: Compiled kernels of ``propagate``: s̈ held (the base class), the jerk held (the LQT), or the updater's Python.
 PROPAGATE_KERNELS = {"acceleration": 0, "jerk": 1, "python": 2}
 
 # The phase layout.
 P_S, P_SD, P_SDD, P_JERK, P_CUR_S, P_CUR_SD, P_CUR_SDD, P_RESIDUAL = range(8)
 N_PHASE = 8
-# The kernel parameters (float64): VM's K and B diagonals, the LQT's input matrix (1: exact, 0: the paper's B).
-K_STIFFNESS, K_DAMPING, K_EXACT_INPUT = 0, 3, 6
-N_KERNEL_PARAMS = 7
+# The kernel parameters (float64): VM's K and B diagonals, the LQT's input matrix (1: exact, 0: the paper's B),
+# then the LQT's solve (vf_envs.phase._lqt_kernel, its L_* layout from K_LQT on).
+K_STIFFNESS, K_DAMPING, K_EXACT_INPUT, K_LQT = 0, 3, 6, 7
+N_KERNEL_PARAMS = K_LQT + N_LQT_PARAMS
+
+
+class PhaseLoop(NamedTuple):
+    """An updater in the env's compiled tick loop (:meth:`PhaseUpdater.loop_state <vf_envs.phase.PhaseUpdater.loop_state>`).
+
+    ``phase`` is the updater's state in the layout above; the loop advances
+    it with the declared kernels and the updater takes it back
+    (:meth:`~vf_envs.phase.PhaseUpdater.load_compiled`).
+    """
+
+    advance: int  #: the kernel of ``advance`` (:data:`ADVANCE_KERNELS`)
+    propagate: int  #: the kernel of ``propagate`` (:data:`PROPAGATE_KERNELS`)
+    params: np.ndarray  #: (N_KERNEL_PARAMS,) the kernels' parameters
+    work: np.ndarray  #: the updater's work space (:meth:`PhaseUpdater.kernel_work`), kept between updates
+    dt: float  #: [s] the updater's period
+    length: float  #: [m] the curve's length L
+    breaks: np.ndarray  #: the curve's Bézier segments
+    c0: np.ndarray
+    c1: np.ndarray
+    c2: np.ndarray
+    phase: np.ndarray  #: (N_PHASE,) the state
 
 
 def declared(cls: type, method: str, attribute: str) -> str:
@@ -57,7 +89,7 @@ def declared(cls: type, method: str, attribute: str) -> str:
     return "python"
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def end_rule(phase, s, sdot, sddot, length, first):  # pragma: no cover - compiled
     """The end-of-curve rule into phase[first:first + 3]; False (phase unchanged) if not finite.
 
@@ -75,7 +107,7 @@ def end_rule(phase, s, sdot, sddot, length, first):  # pragma: no cover - compil
     return True
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def gauss_newton_step(breaks, c0, c1, c2, s, x):  # pragma: no cover - compiled
     """(Δs of eq. 7, tangential error |μ'ᵀ(x - μ)|/|μ'|) at phase ``s``."""
     ev = np.empty((3, 3))
@@ -88,16 +120,22 @@ def gauss_newton_step(breaks, c0, c1, c2, s, x):  # pragma: no cover - compiled
     return grad / speed2, abs(grad) / np.sqrt(speed2)
 
 
-@nb.njit(cache=True, nogil=True)
-def step(kernel, breaks, c0, c1, c2, params, s, sd, x, xd, dt, length, out):  # pragma: no cover - compiled
-    """(s, ṡ, s̈) after one update from (s, ṡ) into ``out`` (3,), before the end rule; returns the residual.
+@kernel
+def step(kernel, breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, dt, length, out):  # pragma: no cover
+    """(s, ṡ, s̈, the jerk held) after one update from (s, ṡ, s̈) into ``out`` (4,), before the end rule; the residual.
 
     GN (``kernel`` 1): s + Δs of eq. 7 clamped to [0, L], ṡ and s̈ by
     backward differences; the residual is the tangential error [m] before
     the step. VM (2): ṡ of eq. 20 with K, B from ``params``, s by explicit
     Euler, s̈ by a backward difference; the residual is the tangential
-    spring-damper force [N] after it.
+    spring-damper force [N] after it. LQT (4): one solve of the window from
+    (s, ṡ, s̈) with the warm start in ``work`` and the committed step z_1 =
+    A z_0 + B u_0 (:func:`vf_envs.phase._lqt_kernel.lqt_step`); the
+    residual is the last iteration's ‖Δu‖ [m/s³]. GN and VM hold no jerk.
     """
+    out[3] = 0.0
+    if kernel == 4:
+        return lqt_step(breaks, c0, c1, c2, params[K_LQT:], work, s, sd, sdd, x, xd, out)
     if kernel == 1:  # Gauss-Newton
         delta, residual = gauss_newton_step(breaks, c0, c1, c2, s, x)
         s_new = min(max(s + delta, 0.0), length)
@@ -116,18 +154,20 @@ def step(kernel, breaks, c0, c1, c2, params, s, sd, x, xd, dt, length, out):  # 
     return residual
 
 
-@nb.njit(cache=True, nogil=True)
-def advance(kernel, breaks, c0, c1, c2, params, phase, x, xd, dt, length):  # pragma: no cover - compiled
+@kernel
+def advance(kernel, breaks, c0, c1, c2, params, work, phase, x, xd, dt, length):  # pragma: no cover - compiled
     """One update of the state phase[0:3] by ``kernel`` (:func:`step`), the end rule applied; False if not finite.
 
-    The residual goes to phase[P_RESIDUAL].
+    The residual goes to phase[P_RESIDUAL], the jerk held to phase[P_JERK].
     """
-    out = np.empty(3)
-    phase[P_RESIDUAL] = step(kernel, breaks, c0, c1, c2, params, phase[P_S], phase[P_SD], x, xd, dt, length, out)
+    out = np.empty(4)
+    phase[P_RESIDUAL] = step(kernel, breaks, c0, c1, c2, params, work, phase[P_S], phase[P_SD], phase[P_SDD], x, xd,
+                             dt, length, out)  # fmt: skip
+    phase[P_JERK] = out[3]
     return end_rule(phase, out[0], out[1], out[2], length, P_S)
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def propagate(kernel, params, phase, tau, length):  # pragma: no cover - compiled
     """The state ``tau`` [s] after the last update into phase[P_CUR_S:P_CUR_S + 3], the end rule applied.
 

@@ -56,8 +56,8 @@ from vf_envs._validation import choice, integer, nonnegative_float, nonnegative_
 from vf_envs.curves import Curve
 from vf_envs.curves.bases import evaluate_reference
 from vf_envs.errors import VFError
+from vf_envs.phase import _lqt_kernel as lk
 from vf_envs.phase import kernels
-from vf_envs.phase._lqt_kernel import lqt_riccati_solve
 from vf_envs.phase.base import Diagnostics, PhaseState, PhaseUpdater, UpdaterConfig
 from vf_envs.phase.registry import register_updater
 
@@ -180,6 +180,7 @@ class LQTUpdater(PhaseUpdater):
     """Minimum-jerk phase by receding-horizon LQT (Algorithm 1, MPC reading)."""
 
     Config = LQTConfig
+    advance_kernel = "lqt"  # the Riccati solver's; "batch" runs in Python (compiled_kernels)
     propagate_kernel = "jerk"
 
     def __init__(self, **options) -> None:
@@ -189,16 +190,17 @@ class LQTUpdater(PhaseUpdater):
         self._qp = np.array(cfg.position_weight)
         self._qv = np.array(cfg.velocity_weight)
         T = cfg.horizon
-        # Work arrays: allocated once, reused by every solve.
-        self._u = np.zeros(T - 1)
-        self._Z = np.empty((T, 3))
-        self._Ws = np.empty((T, 3, 3))
-        self._ws = np.empty((T, 3))
-        self._K = np.empty((T - 1, 3))
-        self._kff = np.empty(T - 1)
-        self._jerk = 0.0
         #: Prediction step of x over the window [s]: stage k sees x + k h ẋ.
         self._lead_step = cfg.dt if cfg.x_prediction == "constant_velocity" else 0.0
+        self._params = np.zeros(kernels.N_KERNEL_PARAMS)
+        self._params[kernels.K_EXACT_INPUT] = 1.0 if cfg.input_matrix == "exact" else 0.0
+        self._params[kernels.K_LQT :] = lk.lqt_parameters(
+            self._A, self._B, self._qp, self._qv, float(cfg.acceleration_weight), float(cfg.control_weight),
+            cfg.max_iterations, cfg.tolerance, self._lead_step, T,
+        )  # fmt: skip
+        # The solver's arrays, allocated once: the warm start u, the last solve's diagnostics and jerk, work space.
+        self._work = np.zeros(lk.work_size(T))
+        self._u = lk.work_views(self._work, T)[0]
         if cfg.solver == "batch":
             self._Ss, self._Su = self._transfer_matrices()
 
@@ -208,25 +210,24 @@ class LQTUpdater(PhaseUpdater):
         return self._u.copy()
 
     def prepare(self, curve: Curve, s0: float) -> None:
-        self._u[:] = 0.0
-        self._jerk = 0.0
+        self._work[:] = 0.0  # no warm start, no jerk held
 
     def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
-        cfg = self.config
-        z0 = self._state.as_array()
-        if cfg.solver == "riccati":
-            seg = self._curve.segments
-            it, du_norm, converged, cost = lqt_riccati_solve(
-                seg.breaks, seg.c0, seg.c1, seg.c2, z0, self._u, x, xdot, self._lead_step, self._A, self._B,
-                self._qp, self._qv, float(cfg.acceleration_weight), float(cfg.control_weight),
-                cfg.max_iterations, cfg.tolerance, self._Z, self._Ws, self._ws, self._K, self._kff,
-            )  # fmt: skip
-        else:
-            it, du_norm, converged, cost = self._solve_batch(z0, x, xdot)
-        self._diagnostics = LQTDiagnostics(int(it), float(du_norm), bool(converged), float(cost))
-        self._jerk = float(self._u[0])
-        z1 = self._A @ z0 + self._B * self._jerk
+        """One solve and its committed step (:func:`vf_envs.phase._lqt_kernel.lqt_step`).
+
+        The env's loop runs the same kernel on the same arrays; the batch
+        solver (eq. 16) runs in numpy.
+        """
+        if self.config.solver == "riccati":
+            return self._advanced("lqt", x, xdot)
+        work, z0 = self._work, self._state.as_array()
+        it, du_norm, converged, cost = self._solve_batch(z0, x, xdot)
+        jerk = float(self._u[0])
+        z1 = self._A @ z0 + self._B * jerk
         self._u[:-1] = self._u[1:].copy()  # warm start: shift by one step
+        work[lk.W_ITERATIONS], work[lk.W_RESIDUAL], work[lk.W_CONVERGED], work[lk.W_COST] = it, du_norm, converged, cost
+        work[lk.W_JERK] = jerk
+        self._diagnostics = self._kernel_diagnostics(float(du_norm))
         return float(z1[0]), float(z1[1]), float(z1[2])
 
     def propagate(self, tau: float) -> PhaseState:
@@ -241,12 +242,23 @@ class LQTUpdater(PhaseUpdater):
     @property
     def held_jerk(self) -> float:
         """The first jerk of the last solve [m/s³], held until the next."""
-        return self._jerk
+        return float(self._work[lk.W_JERK])
 
     def kernel_parameters(self) -> np.ndarray:
-        params = np.zeros(kernels.N_KERNEL_PARAMS)
-        params[kernels.K_EXACT_INPUT] = 1.0 if self.config.input_matrix == "exact" else 0.0
-        return params
+        return self._params
+
+    def kernel_work(self) -> np.ndarray:
+        return self._work
+
+    def compiled_kernels(self) -> tuple[int, int, np.ndarray]:
+        advance, propagate, params = super().compiled_kernels()
+        if self.config.solver == "batch" and advance == kernels.ADVANCE_KERNELS["lqt"]:
+            advance = kernels.ADVANCE_KERNELS["python"]  # eq. 16 verbatim is numpy
+        return advance, propagate, params
+
+    def _kernel_diagnostics(self, residual: float) -> LQTDiagnostics:
+        work = self._work
+        return LQTDiagnostics(int(work[lk.W_ITERATIONS]), residual, bool(work[lk.W_CONVERGED]), float(work[lk.W_COST]))
 
     # ---------------------------------------------------------- batch (eq. 16)
     def _transfer_matrices(self) -> tuple[np.ndarray, np.ndarray]:

@@ -12,15 +12,47 @@ real sensor.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import mujoco
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs.curves import Curve
 from vf_envs.errors import VFError
 from vf_envs.sim.panda import EE_SITE, FT_SITE, HANDLE_BODY, JOINT_NAMES, TARGET_BODY, build_scene, panda_data
 
-__all__ = ["PandaSim", "robot_bias"]
+__all__ = ["PandaSim", "SimLoop", "ft_force", "robot_bias"]
+
+
+class SimLoop(NamedTuple):
+    """The simulator's arrays the env's compiled tick loop reads and writes (:meth:`PandaSim.loop_state`).
+
+    Views of ``MjData`` (valid while the :class:`PandaSim` lives) and of the
+    simulator's own buffers, which it updates in place.
+    """
+
+    qpos: np.ndarray  #: (nq,) joint positions
+    qvel: np.ndarray  #: (nv,) joint velocities
+    qacc: np.ndarray  #: (nv,) the last integration step's accelerations
+    site_x: np.ndarray  #: (3,) the EE site's position
+    site_rot: np.ndarray  #: (3, 3) the EE site's rotation
+    xipos: np.ndarray  #: (3,) the handle's centre of mass
+    qfrc_bias: np.ndarray  #: (nv,) MuJoCo's bias forces
+    sensordata: np.ndarray  #: the sensors' readings
+    ft_rot: np.ndarray  #: (9,) the F/T site's rotation, row-major
+    ctrl: np.ndarray  #: (7,) the commanded torques
+    wrench: np.ndarray  #: (6,) the force and torque applied on the handle body
+    jac: np.ndarray  #: (6, nv) J at the EE (written by ``mj_jacSite``)
+    jminv: np.ndarray  #: (6, nv) J M⁻¹
+    jac_com: np.ndarray  #: (3, nv) the Jacobian of the handle's centre of mass
+    extra_weight: np.ndarray  #: (3,) the weight of the operator's hand on the handle, m_h g
+    handle_weight: np.ndarray  #: (3,) the handle's own weight, removed from the F/T reading
+    extra_mass: np.ndarray  #: (1,) bool: a hand mass is on the handle (set by :meth:`PandaSim.reset`)
+    ee: int  #: the EE site's id
+    handle: int  #: the handle body's id
+    ft_adr: int  #: the address of the F/T force in ``sensordata``
+    dt: float  #: the physics step [s]
 
 
 class PandaSim:
@@ -51,8 +83,18 @@ class PandaSim:
         self._handle_weight = self._handle_mass0 * m.opt.gravity
         self._handle_inertia0 = m.body_inertia[self.handle_id].copy()
         self.extra_mass = 0.0
+        self._has_mass = np.zeros(1, dtype=np.bool_)
         self._jac_com = np.zeros((3, m.nv))
         self._extra_weight = np.zeros(3)
+
+    def loop_state(self) -> SimLoop:
+        """The arrays of this simulator that the env's compiled tick loop uses (:class:`SimLoop`)."""
+        d = self.data
+        return SimLoop(d.qpos, d.qvel, d.qacc, d.site_xpos[self.ee_id], d.site_xmat[self.ee_id].reshape(3, 3),
+                       d.xipos[self.handle_id], d.qfrc_bias, d.sensordata, d.site_xmat[self.ft_id], d.ctrl,
+                       d.xfrc_applied[self.handle_id], self.jac, self.jminv, self._jac_com, self._extra_weight,
+                       self._handle_weight, self._has_mass, int(self.ee_id), int(self.handle_id), int(self._force_adr),
+                       float(self.model.opt.timestep))  # fmt: skip
 
     # ----------------------------------------------------------------- state
     def reset(self, q: np.ndarray, hand_mass: float = 0.0) -> None:
@@ -65,7 +107,8 @@ class PandaSim:
         m.body_inertia[self.handle_id] = self._handle_inertia0 * ratio
         mujoco.mj_setConst(m, d)  # derived constants (subtree masses, inverse weights)
         mujoco.mj_resetData(m, d)
-        self._extra_weight = self.extra_mass * m.opt.gravity
+        self._extra_weight[:] = self.extra_mass * m.opt.gravity
+        self._has_mass[0] = self.extra_mass != 0.0
         d.qpos[self.qadr] = q
         mujoco.mj_forward(m, d)
 
@@ -137,7 +180,7 @@ class PandaSim:
         force, so the human's force is minus the reading minus the weight.
         """
         out = np.empty(3)
-        _ft_force(self.data.sensordata, self._force_adr, self.data.site_xmat[self.ft_id], self._handle_weight, out)
+        ft_force(self.data.sensordata, self._force_adr, self.data.site_xmat[self.ft_id], self._handle_weight, out)
         return out
 
     # ---------------------------------------------------------------- action
@@ -222,7 +265,7 @@ class PandaSim:
         return q, err
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def robot_bias(qfrc_bias, jac_com, extra_weight, out):  # pragma: no cover - compiled
     """``out`` = qfrc_bias + J_comᵀ m_h g: MuJoCo's bias forces without the operator's hand, which the person carries."""
     for j in range(out.shape[0]):
@@ -232,9 +275,13 @@ def robot_bias(qfrc_bias, jac_com, extra_weight, out):  # pragma: no cover - com
         out[j] = acc
 
 
-@nb.njit(cache=True, nogil=True)
-def _ft_force(sensordata, adr, xmat, weight, out):  # pragma: no cover - compiled
-    """Out = -(R f_site) - m_handle g, with R the row-major site rotation."""
+@kernel
+def ft_force(sensordata, adr, xmat, weight, out):  # pragma: no cover - compiled
+    """``out`` = -(R f_site) - m_handle g: the force on the handle from the F/T reading (:meth:`PandaSim.ft_force`).
+
+    ``adr``: the reading's address in ``sensordata``; R the row-major site
+    rotation ``xmat``; ``weight`` the handle's weight, removed.
+    """
     for i in range(3):
         acc = 0.0
         for j in range(3):

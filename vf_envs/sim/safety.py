@@ -52,14 +52,15 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs.errors import VFError
 
-__all__ = ["LIMITS", "SAFETY_CHOICES", "SafetyLimits", "SafetyStop", "check_limits", "safety_limits"]
+__all__ = ["LIMITS", "SAFETY_CHOICES", "SafetyLimits", "SafetyLoop", "SafetyStop", "check_limits", "safety_limits",
+           "safety_loop", "stop_from"]
 
 #: The checked quantities, in the order of the packed rows of :meth:`SafetyLimits.as_array` (the codes of a stop).
 LIMITS = ("joint_position", "joint_velocity", "joint_acceleration", "joint_jerk", "torque_rate",
@@ -210,19 +211,45 @@ def safety_limits(value: Any) -> SafetyLimits | None:
                   f"got {value!r}")  # fmt: skip
 
 
+class SafetyLoop(NamedTuple):
+    """The safety monitor's limits and state in the env's compiled tick loop (:func:`safety_loop`)."""
+
+    on: bool  #: the limits are checked
+    limits: np.ndarray  #: :meth:`SafetyLimits.as_array`
+    state: np.ndarray  #: (2, 7) the last tick's joint accelerations and the last control tick's torques
+    out: np.ndarray  #: (4,) the report of the limit crossed (:func:`stop_from`)
+    steps: np.ndarray  #: (1,) int64: integration steps since the reset
+
+    def reset(self) -> None:
+        """At the start of an episode: no step taken, no acceleration or torque before."""
+        self.state[:] = 0.0
+        self.out[:] = 0.0
+        self.steps[0] = 0
+
+    def stop(self, time: float) -> SafetyStop:
+        """The stop the last check reported (:func:`stop_from`)."""
+        return stop_from(self.out, time)
+
+
+def safety_loop(limits: SafetyLimits | None) -> SafetyLoop:
+    """The monitor of ``limits`` (None: none) for the env's compiled tick loop."""
+    table = limits.as_array() if limits is not None else np.zeros((len(LIMITS) + 1, 7))
+    return SafetyLoop(limits is not None, table, np.zeros((2, 7)), np.zeros(4), np.zeros(1, dtype=np.int64))
+
+
 def stop_from(out: np.ndarray, time: float) -> SafetyStop:
     """The :class:`SafetyStop` of :func:`check_limits`' output row ``out`` (code, joint or -1, value, threshold)."""
     code, joint = int(out[0]), int(out[1])
     return SafetyStop(LIMITS[code], joint + 1 if joint >= 0 else None, float(out[2]), float(out[3]), float(time))
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def _crossed(out, code, joint, value, threshold):  # pragma: no cover - compiled
     out[0], out[1], out[2], out[3] = code, joint, value, threshold
     return True
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel
 def check_limits(limits, steps, q, qd, qdd, qdd_last, tau, tau_last, v, w, force, jac_p, dt, control_dt,
                  out):  # pragma: no cover - compiled  # fmt: skip
     """Check every limit; on the first one crossed write (code, joint or -1, value, threshold) to ``out``, return True.

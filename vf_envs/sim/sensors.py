@@ -44,15 +44,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, NamedTuple
 
-import numba as nb
 import numpy as np
 
+from vf_envs._numba_cache import kernel
 from vf_envs._validation import nonnegative_float, positive_float
 from vf_envs.errors import VFError
 
-__all__ = ["MAX_JITTER", "JointEncoders", "SensorNoise", "sensor_noise_config"]
+__all__ = ["MAX_JITTER", "JointEncoders", "Measurements", "SensorLoop", "SensorNoise", "measure", "sensor_noise_config"]
 
 #: [s] The largest sampling jitter (a tick of the robot's 1 kHz loop).
 MAX_JITTER = 1e-3
@@ -152,7 +152,7 @@ class JointEncoders:
     def measure(self, q: np.ndarray, jac_p: np.ndarray, x_true: np.ndarray, x_out: np.ndarray,
                 xdot_out: np.ndarray) -> None:  # fmt: skip
         """Update from the true ``q`` (n,); write the measured x (3,) and ẋ (3,) (J_p (3, n) at q)."""
-        _measure(q, jac_p, x_true, self.resolution, self.alpha, self.dt, self.state, x_out, xdot_out)
+        measure(q, jac_p, x_true, self.resolution, self.alpha, self.dt, self.state, x_out, xdot_out)
 
     @property
     def q(self) -> np.ndarray:
@@ -165,8 +165,61 @@ class JointEncoders:
         return self.state[3]
 
 
-@nb.njit(cache=True, nogil=True)
-def _measure(q, jac_p, x_true, res, alpha, dt, state, x_out, xdot_out):  # pragma: no cover - compiled
+class SensorLoop(NamedTuple):
+    """The measurement chain's state in the env's compiled tick loop (:meth:`Measurements.loop_state`)."""
+
+    encoders: bool  #: the joint positions are quantised (:attr:`JointEncoders.active`)
+    resolution: float  #: [rad] the encoders' step
+    alpha: float  #: the velocity estimate's low-pass coefficient
+    encoder_state: np.ndarray  #: (4, n) :attr:`JointEncoders.state`
+    q: np.ndarray  #: (n,) the joint positions the controller uses (the encoders', or the simulator's)
+    qd: np.ndarray  #: (n,) the joint velocities the controller uses
+    truth: np.ndarray  #: (2, 3) the true EE position and velocity
+    measured: np.ndarray  #: (2, 3) the measured EE position and velocity
+    sampled: np.ndarray  #: (3,) the measured position at its sampling instant: the updater's x
+    force: np.ndarray  #: (3,) the F/T force, the handle's weight removed, its noise added [N]
+
+
+class Measurements:
+    """What the robot measures at a tick: the EE's position and velocity (true and measured), the F/T force.
+
+    The joint encoders (:class:`JointEncoders`) turn the true joint state into
+    the measured one; ``sampled`` is the measured position at the instant the
+    updater receives it (the sampling jitter, ``SensorNoise.timing_jitter``).
+    The env's tick loop writes these arrays in place (:class:`SensorLoop`).
+    """
+
+    def __init__(self, noise: SensorNoise, dt: float, n_joints: int = 7) -> None:
+        self.noise = noise
+        self.encoders = JointEncoders(noise, dt, n_joints)
+        #: Rows: the true EE position [m] and velocity [m/s].
+        self.truth = np.zeros((2, 3))
+        #: Rows: the measured EE position [m] and velocity [m/s].
+        self.measured = np.zeros((2, 3))
+        #: The measured position at its sampling instant [m].
+        self.sampled = np.zeros(3)
+        #: The measured force on the handle [N].
+        self.force = np.zeros(3)
+
+    def reset(self, q: np.ndarray, x: np.ndarray) -> None:
+        """At rest at joint positions ``q``, the EE at ``x``, no force."""
+        self.encoders.reset(q)
+        self.truth[:] = (x, np.zeros(3))
+        self.measured[:] = (x, np.zeros(3))
+        self.sampled[:] = x
+        self.force[:] = 0.0
+
+    def loop_state(self, q: np.ndarray, qd: np.ndarray) -> SensorLoop:
+        """The record of the tick loop; ``q``, ``qd``: the simulator's joint state, used when the encoders are off."""
+        enc = self.encoders
+        q_used, qd_used = (enc.state[2], enc.state[3]) if enc.active else (q, qd)
+        return SensorLoop(enc.active, enc.resolution, enc.alpha, enc.state, q_used, qd_used, self.truth,
+                          self.measured, self.sampled, self.force)  # fmt: skip
+
+
+@kernel
+def measure(q, jac_p, x_true, res, alpha, dt, state, x_out, xdot_out):  # pragma: no cover - compiled
+    """The encoders' tick: quantise ``q``, low-pass the velocity (``state`` in place), the measured x and ẋ out."""
     n = q.shape[0]
     for j in range(n):
         qm = np.floor(q[j] / res + 0.5) * res
