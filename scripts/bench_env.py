@@ -7,6 +7,7 @@ admittance, controller and hand at 1 kHz). "overhead" is (env time per tick -
 raw) / raw: the cost of everything but the physics relative to the physics.
 The profile table splits one tick: the bare physics from compiled code
 (mj_step1 + mj_step2), the EE Jacobians, and what each updater's env tick adds.
+Exits with status 1 if an overhead target (:data:`OVERHEAD_TARGETS`) is missed.
 
     python scripts/bench_env.py --out reports/bench_env.json
 """
@@ -32,6 +33,9 @@ from baselines.scripted import make_scripted_operator  # noqa: E402
 from vf_envs._io import atomic_write  # noqa: E402
 from vf_envs.envs.benchmark import physics_tick_cost, raw_real_time_factor, real_time_factor  # noqa: E402
 from vf_envs.phase import available_updaters  # noqa: E402
+
+#: The largest overhead (env time per tick - raw) / raw allowed, per updater (others: not checked).
+OVERHEAD_TARGETS = {"gn": 1.0, "vm": 1.0, "gc": 1.0, "lqt": 1.5}
 
 
 def _profile(env_id: str, args: argparse.Namespace) -> dict[str, float]:
@@ -94,7 +98,9 @@ def main(argv=None) -> int:
     print("| id | updater | env real-time factor | raw mj_step factor | overhead / physics |\n|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['id']} | {r['updater']} | {r['env_rtf']:.1f}x | {r['raw_rtf']:.1f}x | {r['overhead']:.2f} |")
-    print("\ntargets: overhead <= 1 x physics (env >= half the raw factor) for GN, VM and GC, <= 1.5 x for the LQT")
+    print("\ntargets: overhead <= " + ", ".join(f"{u.upper()} {t:g}" for u, t in OVERHEAD_TARGETS.items()) + " x physics")
+    missed = [f"{r['id']} {r['updater']}: overhead {r['overhead']:.2f} > {OVERHEAD_TARGETS[r['updater']]:g}"
+              for r in rows if r["updater"] in OVERHEAD_TARGETS and r["overhead"] > OVERHEAD_TARGETS[r["updater"]]]
     profile = _profile(vf_envs.ENV_IDS[1], args)
     print("\n| part of one tick (target following) | µs per tick, median |\n|---|---|")
     for name, us in profile.items():
@@ -102,7 +108,9 @@ def main(argv=None) -> int:
     with atomic_write(args.out) as fh:
         json.dump({"steps": args.steps, "repeats": args.repeats, "rows": rows, "profile_us": profile}, fh, indent=2)
     print(f"wrote {args.out}")
-    return 0
+    for miss in missed:
+        print(f"MISSED {miss}", file=sys.stderr)
+    return 1 if missed else 0
 
 
 if __name__ == "__main__":

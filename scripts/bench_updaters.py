@@ -3,7 +3,8 @@
 Each updater replays a hand following a target along the curve (1 cm
 offset, velocity noise) at its own period, on one core, one thread. The
 LQT runs at T_W in {25, 50, 100} with both solvers. Prints a Markdown table
-and writes JSON so that runs can be compared.
+and writes JSON so that runs can be compared; exits with status 1 if a
+target (:data:`TARGETS`) is missed on either curve.
 
     python scripts/bench_updaters.py --out reports/bench_updaters.json
 """
@@ -30,7 +31,10 @@ from vf_envs.phase.comparison import default_updater_options, time_updates  # no
 from vf_envs.phase.scenarios import Motion, delayed_follow  # noqa: E402
 
 CURVES = {"arc": ("center_reaching", 0.05), "monitor_path": ("target_following", 0.07)}
-TARGETS = "LQT T_W=50 (riccati): median <= 200 µs, p99 <= 1000 µs; riccati >= 3x faster than batch at T_W=100; GN median <= 20 µs"
+#: (configuration, statistic, bound [µs]): an update's cost must stay at or below the bound on both curves.
+TARGETS = (("lqt T_W=50 riccati", "median_us", 40.0), ("lqt T_W=50 riccati", "p99_us", 200.0), ("gn", "median_us", 20.0))
+#: The Riccati solver must be at least this much faster than the batch solve (eq. 16) at T_W = 100 (median).
+BATCH_RATIO = 3.0
 
 
 def configurations():
@@ -80,16 +84,25 @@ def main(argv=None) -> int:
     print("| curve | updater | updates | median [µs] | p95 [µs] | p99 [µs] |\n|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['curve']} | {r['updater']} | {r['n']} | {r['median_us']:.1f} | {r['p95_us']:.1f} | {r['p99_us']:.1f} |")
+    missed = []
     for curve_name in CURVES:
         by = {r["updater"]: r for r in rows if r["curve"] == curve_name}
         ratio = by["lqt T_W=100 batch"]["median_us"] / by["lqt T_W=100 riccati"]["median_us"]
         print(f"\n{curve_name}: batch / riccati at T_W=100 = {ratio:.1f}x (median)")
-    print(f"\ntargets: {TARGETS}")
+        if ratio < BATCH_RATIO:
+            missed.append(f"{curve_name}: batch / riccati at T_W=100 = {ratio:.1f}x < {BATCH_RATIO}x")
+        for label, stat, bound in TARGETS:
+            if by[label][stat] > bound:
+                missed.append(f"{curve_name}: {label} {stat} {by[label][stat]:.1f} µs > {bound:g} µs")
+    print("\ntargets: " + "; ".join(f"{label} {stat} <= {bound:g} µs" for label, stat, bound in TARGETS)
+          + f"; riccati >= {BATCH_RATIO:g}x faster than batch at T_W=100")
     meta = {"python": platform.python_version(), "machine": platform.machine(), "cpu_pinned": args.cpu}
     with atomic_write(args.out) as fh:
         json.dump({"meta": meta, "rows": rows}, fh, indent=2)
     print(f"wrote {args.out}")
-    return 0
+    for miss in missed:
+        print(f"MISSED {miss}", file=sys.stderr)
+    return 1 if missed else 0
 
 
 if __name__ == "__main__":

@@ -68,7 +68,8 @@ class Expect:
     """What a run must print and write (paths relative to its directory).
 
     ``json``: file -> keys it must have (a list of rows: keys of every row); every list or dict
-    under those keys non-empty. ``text``: file -> strings it must contain.
+    under those keys non-empty. ``text``: file -> strings it must contain. ``benchmark``: a
+    benchmark exits with 1 on a missed target, which a tiny run may miss: then it must name it.
     """
 
     stdout: tuple[str, ...] = ()
@@ -77,6 +78,7 @@ class Expect:
     json: dict[str, tuple[str, ...]] = field(default_factory=dict)
     text: dict[str, tuple[str, ...]] = field(default_factory=dict)
     gl: bool = False  # renders off-screen: needs an OpenGL context (tests/conftest.py::gl)
+    benchmark: bool = False
 
 
 FIT_KEYS = ("shape", "noise_mm", "seed", "basis", "length", "curvature_max", "curvature_rms", "centre", "speed", "distance")
@@ -88,11 +90,11 @@ EXPECT: dict[str, Expect] = {
                 "| vf_envs/CenterReaching-v1 | gc | ", "| vf_envs/TargetFollowing-v1 | gc | ",
                 "| part of one tick (target following) | µs per tick, median |", "| env tick, lqt, scripted user 0 | ",
                 "wrote bench_env.json"),
-        json={"bench_env.json": ("steps", "repeats", "rows", "profile_us")}),
+        json={"bench_env.json": ("steps", "repeats", "rows", "profile_us")}, benchmark=True),
     "bench_updaters.py": Expect(
         stdout=("| curve | updater | updates | median [µs] | p95 [µs] | p99 [µs] |", "| arc | gn | 10 | ",
                 "| monitor_path | lqt T_W=100 batch | 10 | ", "monitor_path: batch / riccati at T_W=100 = "),
-        json={"bench_updaters.json": ("meta", "rows")}),
+        json={"bench_updaters.json": ("meta", "rows")}, benchmark=True),
     "compare_updaters.py": Expect(
         stdout=(COMPARISON_HEADER, "| gn | "),
         png=("comparison/updater_comparison.png",),
@@ -171,7 +173,8 @@ def test_script_runs_with_tiny_arguments(key, tmp_path, request):
     proc = subprocess.run([sys.executable, str(SCRIPTS / _script(key)), *TINY[key]], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=TIMEOUT_S)  # fmt: skip
     print(f"{key}: {time.perf_counter() - start:.1f} s")
-    assert proc.returncode == 0, f"exit status {proc.returncode}\n{proc.stderr[-3000:]}"
+    missed = expect.benchmark and proc.returncode == 1 and "MISSED " in proc.stderr
+    assert proc.returncode == 0 or missed, f"exit status {proc.returncode}\n{proc.stderr[-3000:]}"
     missing = [line for line in expect.stdout if line not in proc.stdout]
     assert not missing, f"not printed: {missing}\nstdout:\n{proc.stdout[-3000:]}"
     for name in expect.png:

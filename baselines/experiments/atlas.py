@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.experiments.findings import FINDINGS, evaluate
+from baselines.experiments.findings import FINDINGS, evaluate, interval_text
 from baselines.experiments.protocol import SETTINGS, Protocol
 from baselines.profiles import sample_population
 from vf_envs import VFError
@@ -239,7 +239,7 @@ def _markdown(atlas: dict[str, Any]) -> str:
             if r["effect"] is None:  # a side's statistic is 0: the ratio is infinite (or 0), and decided
                 entries.append(f"{_verdict(r['holds'])}, not finite ({r['weakest_link']}: a side's statistic is 0)")
                 continue
-            ci = "" if r["ci_low"] is None else f" [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+            ci = "" if r["ci_low"] is None and r["ci_high"] is None else " " + interval_text(r["ci_low"], r["ci_high"])
             entries.append(f"{_verdict(r['holds'])} {r['effect']:.3g}{ci} ({r['weakest_link']})")
         lines.append(f"| {cell['id']} | {cell['n_runs']} ({cell['n_failed']}) | " + " | ".join(entries) + " |")
     lines += ["", "Safety stops (runs that crossed one of the Panda's limits, by task and updater):", "",

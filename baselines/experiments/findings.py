@@ -262,6 +262,19 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def interval_text(low: float | None, high: float | None) -> str:
+    """A link's 95 % interval for a table, e.g. "[0.83, 1.48]"; "–" when there is none.
+
+    A bound that is not finite (None in the summary: a side's statistic is 0
+    in some resamples) reads "∞" (upper) or "-∞" (lower).
+    """
+    if low is None and high is None:
+        return "–"
+    lo = "(-∞" if low is None else f"[{low:.3g}"
+    hi = "∞)" if high is None else f"{high:.3g}]"
+    return f"{lo}, {hi}"
+
+
 def _link_result(link: Link, rows: Sequence[dict[str, Any]], runs_dir: Path, rng: np.random.Generator) -> dict:
     side = {}
     for u in (link.a, link.b):  # a run without data (no sample near the goal, no reach) adds nothing to a statistic

@@ -63,7 +63,7 @@ import numpy as np
 
 from baselines._common import package_versions
 from baselines.experiments.calibration import calibration, calibration_lines
-from baselines.experiments.findings import FINDINGS, evaluate
+from baselines.experiments.findings import FINDINGS, evaluate, interval_text
 from baselines.experiments.protocol import PAPER_TASKS
 from baselines.experiments.runner import NEAR_EDS, NEAR_RADII_MM, REACHED, load_log, report_settings
 from vf_envs._io import atomic_write, json_safe
@@ -250,8 +250,8 @@ def _findings(rows: list[dict[str, Any]], runs_dir: Path, seed: int) -> list[dic
         effect, low, high = result["effect"], result["ci_low"], result["ci_high"]
         measured = (f"weakest link {result['weakest_link']}: effect {effect:.3g}" if effect is not None else
                     f"weakest link {result['weakest_link']}: not measurable")  # fmt: skip
-        if low is not None and high is not None:
-            measured += f", 95 % interval [{low:.3g}, {high:.3g}]"
+        if (low is not None or high is not None) and effect is not None:
+            measured += f", 95 % interval {interval_text(low, high)}"
         measured += f", {result['n_runs']} runs"
         out.append({**result, "verdict": VERDICTS[result["holds"]], "measured": measured})
     return out
@@ -645,7 +645,7 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
               "|---|---|---|---|---|---|---|"]  # fmt: skip
     for item in summary["findings"]:
         verdict = item["verdict"] if item["verdict"] == "holds" else f"**{item['verdict']}**"
-        cells = [_fmt3(item["effect"]), "–" if item["ci_low"] is None else f"[{item['ci_low']:.3g}, {item['ci_high']:.3g}]"]
+        cells = [_fmt3(item["effect"]), interval_text(item["ci_low"], item["ci_high"])]
         lines.append(f"| {item['claim']} | {item['quote']} | {verdict} | {item['weakest_link']} | {cells[0]} | "
                      f"{cells[1]} | {item['n_runs']} |")  # fmt: skip
     lines += ["", "Each finding is one or more ratios of a statistic between two updaters (`baselines.experiments."

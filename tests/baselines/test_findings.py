@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from baselines.experiments.findings import FINDINGS, evaluate, find
+from baselines.experiments.findings import FINDINGS, evaluate, find, interval_text
 from vf_envs.curves import library
 from vf_envs.envs.task_metrics import BEND_QUANTILE, VIBRATION_BAND, bends, vibration_metrics
 from vf_envs.metrics import acceleration_band_power
@@ -35,6 +35,16 @@ def test_less_force_than_gc_holds_fails_or_is_undecided(name, key):
     close = _rows({"gn": (1.0, 0.05), "lqt": (1.94, 0.3), "vm": (1.1, 0.05), "gc": (2.0, 0.3)}, key)
     r = evaluate(finding, close, ".")
     assert r["holds"] is None and r["ci_low"] < 1.0 < r["ci_high"] and r["weakest_link"].startswith("LQT/GC")
+
+
+def test_an_interval_with_an_infinite_bound_is_kept_and_printed():
+    """A side whose statistic is 0 in some resamples (one GC run of eight with force): the upper bound is infinite."""
+    rows = _rows({"gn": (1.0, 0.05), "lqt": (0.9, 0.05), "vm": (1.1, 0.05)}, "force_N")
+    rows += [{"task": TF, "updater": "gc", "force_N": 1.0 if k == 0 else 0.0} for k in range(8)]
+    r = evaluate(find("gc_more_force"), rows, ".")
+    assert r["ci_low"] is not None and r["ci_high"] is None and r["holds"] is not True
+    assert interval_text(r["ci_low"], r["ci_high"]) == f"[{r['ci_low']:.3g}, ∞)"
+    assert interval_text(0.5, 2.0) == "[0.5, 2]" and interval_text(None, None) == "–"
 
 
 def test_table_i_order_needs_all_three_steps():

@@ -1,7 +1,8 @@
 """A mutant of any shared phase kernel fails a test through the object API and a test through the env.
 
-The phase kernels (vf_envs/phase/kernels.py) are the one implementation of the end rule, GN's and VM's steps
-and both propagations. Each mutant below changes one of them in a copy of the project (its tracked files);
+The phase kernels (vf_envs/phase/kernels.py, and the LQT's update in vf_envs/phase/_lqt_kernel.py) are the one
+implementation of the end rule, GN's, VM's and the LQT's steps and both propagations. Each mutant below changes
+one of them in a copy of the project (its tracked files);
 each copy's phase tests (the object API: PhaseUpdater.update/propagate) and its rollout references (the env's
 compiled loop) are run in a subprocess, and both must go red.
 """
@@ -20,18 +21,25 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 KERNELS = Path("vf_envs/phase/kernels.py")
+LQT = Path("vf_envs/phase/_lqt_kernel.py")
 
-#: (name, the source as written, the mutant): one per kernel.
+#: (name, file, the source as written, the mutant): one per kernel.
 MUTANTS = [
-    ("end_rule_winds_up", "s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)", "s, sdot, sddot = length, sdot, sddot"),
-    ("gauss_newton_half_step", "return grad / speed2, abs(grad)", "return 0.5 * grad / speed2, abs(grad)"),
-    ("vm_halves_the_damping_term", "sdot = np.dot(d1, k * (x - mu) + b * xd)", "sdot = np.dot(d1, k * (x - mu) + 0.5 * b * xd)"),
-    ("acceleration_held_drops_a_half", "s_new = s + sd * tau + 0.5 * sdd * tau * tau", "s_new = s + sd * tau + sdd * tau * tau"),
-    ("jerk_held_wrong_factorial", "tau * (0.5 * sdd + tau * j / 6.0)", "tau * (0.5 * sdd + tau * j / 2.0)"),
+    ("end_rule_winds_up", KERNELS, "s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)",
+     "s, sdot, sddot = length, sdot, sddot"),
+    ("gauss_newton_half_step", KERNELS, "return grad / speed2, abs(grad)", "return 0.5 * grad / speed2, abs(grad)"),
+    ("vm_halves_the_damping_term", KERNELS, "sdot = np.dot(d1, k * (x - mu) + b * xd)",
+     "sdot = np.dot(d1, k * (x - mu) + 0.5 * b * xd)"),
+    ("acceleration_held_drops_a_half", KERNELS, "s_new = s + sd * tau + 0.5 * sdd * tau * tau",
+     "s_new = s + sd * tau + sdd * tau * tau"),
+    ("jerk_held_wrong_factorial", KERNELS, "tau * (0.5 * sdd + tau * j / 6.0)", "tau * (0.5 * sdd + tau * j / 2.0)"),
+    ("lqt_commits_without_the_jerk", LQT, "acc = B[i] * jerk", "acc = 0.0 * jerk"),
+    ("lqt_warm_start_not_shifted", LQT, "u[k] = u[k + 1]", "u[k] = u[k]"),
 ]  # fmt: skip
 
 OBJECT_TESTS = ["tests/phase/test_gauss_newton.py", "tests/phase/test_virtual_mechanism.py",
-                "tests/phase/test_lqt.py::test_propagate_holds_the_jerk", "tests/phase/test_conformance.py"]  # fmt: skip
+                "tests/phase/test_lqt.py::test_propagate_holds_the_jerk",
+                "tests/phase/test_lqt.py::test_riccati_and_batch_steps_agree", "tests/phase/test_conformance.py"]  # fmt: skip
 ENV_TESTS = ["tests/envs/test_rollout_references.py", "tests/envs/test_fixture_physics.py"]
 _FILES = {name: {t.split("::")[0] for t in tests} for name, tests in (("object", OBJECT_TESTS), ("env", ENV_TESTS))}
 
@@ -69,13 +77,13 @@ def mutant_failures(tmp_path_factory):
     """{mutant: the test files that failed on it}, the mutants run two at a time (each compiles its own kernels)."""
     if not (ROOT / ".git").exists():
         pytest.skip("not a git checkout")
-    source = (ROOT / KERNELS).read_text()
     projects = {}
-    for name, original, mutant in MUTANTS:
-        assert source.count(original) == 1, f"{name}: the kernel no longer reads {original!r}"
+    for name, path, original, mutant in MUTANTS:
+        source = (ROOT / path).read_text()
+        assert source.count(original) == 1, f"{name}: {path} no longer reads {original!r}"
         project = tmp_path_factory.mktemp(name) / "project"
         _copy_project(project)
-        (project / KERNELS).write_text(source.replace(original, mutant))
+        (project / path).write_text(source.replace(original, mutant))
         projects[name] = project
     with ThreadPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
         futures = {name: pool.submit(_failures, project) for name, project in projects.items()}

@@ -15,17 +15,19 @@ import numpy as np
 
 from vf_envs._numba_cache import kernel
 
-__all__ = ["NEAREST_CAP", "bernstein_into", "eval_many", "eval_point", "nearest_candidates", "nearest_many",
-           "refine_nearest"]
+__all__ = ["NEAREST_CAP", "bernstein_into", "eval_many", "eval_point", "eval_point_inlined", "nearest_candidates",
+           "nearest_many", "refine_nearest"]
 
 
-@kernel
+@kernel(inline="always")
 def bernstein_into(coef, j, u, out, row):  # pragma: no cover - compiled
     """out[row, :] = Σ_i coef[j, i] b_{i,n-1}(u), for u in [0, 1].
 
     Uses the scaled Horner scheme on ``t = u/(1-u)`` (or its mirror for
     u > 1/2), which is as accurate as the direct Bernstein sum (every term is
-    bounded by |coef| b_i(u)) and costs O(n) per coordinate.
+    bounded by |coef| b_i(u)) and costs O(n) per coordinate. The binomial
+    coefficient of a step is computed once for the three coordinates, which
+    advance side by side (one chain of divisions, not three in turn).
     """
     n = coef.shape[1]
     deg = n - 1
@@ -33,31 +35,34 @@ def bernstein_into(coef, j, u, out, row):  # pragma: no cover - compiled
         for d in range(3):
             out[row, d] = coef[j, 0, d]
         return
+    c = coef[j]
     v = 1.0 - u
+    binom = 1.0
     if u <= 0.5:
         t = u / v
         scale = v**deg
-        for d in range(3):
-            acc = coef[j, deg, d]
-            binom = 1.0
-            for i in range(deg - 1, -1, -1):
-                # binomial C(deg, i) built downwards: C(deg, i) = C(deg, i+1) (i+1)/(deg-i)
-                binom = binom * (i + 1) / (deg - i)
-                acc = acc * t + coef[j, i, d] * binom
-            out[row, d] = acc * scale
+        a0, a1, a2 = c[deg, 0], c[deg, 1], c[deg, 2]
+        for i in range(deg - 1, -1, -1):
+            # binomial C(deg, i) built downwards: C(deg, i) = C(deg, i+1) (i+1)/(deg-i)
+            binom = binom * (i + 1) / (deg - i)
+            a0 = a0 * t + c[i, 0] * binom
+            a1 = a1 * t + c[i, 1] * binom
+            a2 = a2 * t + c[i, 2] * binom
     else:
         t = v / u
         scale = u**deg
-        for d in range(3):
-            acc = coef[j, 0, d]
-            binom = 1.0
-            for i in range(1, deg + 1):
-                binom = binom * (deg - i + 1) / i
-                acc = acc * t + coef[j, i, d] * binom
-            out[row, d] = acc * scale
+        a0, a1, a2 = c[0, 0], c[0, 1], c[0, 2]
+        for i in range(1, deg + 1):
+            binom = binom * (deg - i + 1) / i
+            a0 = a0 * t + c[i, 0] * binom
+            a1 = a1 * t + c[i, 1] * binom
+            a2 = a2 * t + c[i, 2] * binom
+    out[row, 0] = a0 * scale
+    out[row, 1] = a1 * scale
+    out[row, 2] = a2 * scale
 
 
-@kernel
+@kernel(inline="always")
 def _locate(breaks, s):  # pragma: no cover - compiled
     m = breaks.shape[0] - 1
     j = np.searchsorted(breaks, s, side="right") - 1
@@ -76,6 +81,12 @@ def _locate(breaks, s):  # pragma: no cover - compiled
 @kernel
 def eval_point(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
     """out[0], out[1], out[2] = μ(s), μ'(s), μ''(s) for a scalar s [m]."""
+    eval_point_inlined(breaks, c0, c1, c2, s, out)
+
+
+@kernel(inline="always")
+def eval_point_inlined(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
+    """:func:`eval_point`, inlined into its caller: no call and no reference counting per point (the LQT's stages)."""
     lo = breaks[0]
     hi = breaks[breaks.shape[0] - 1]
     if s < lo or s > hi:

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from vf_envs._numba_cache import kernel
-from vf_envs.curves._kernels import eval_point
+from vf_envs.curves._kernels import eval_point_inlined
 
 __all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "lqt_parameters",
            "lqt_riccati_solve", "lqt_step", "work_size", "work_views"]
@@ -111,7 +111,7 @@ def lqt_step(breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, out):  # pragm
 @kernel
 def _stage_terms(breaks, c0, c1, c2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # pragma: no cover
     """Fill W = JᵀQJ (3x3), w = JᵀQf (3,) at state z, x predicted ``lead`` s ahead; return fᵀQf."""
-    eval_point(breaks, c0, c1, c2, z[0], ev)
+    eval_point_inlined(breaks, c0, c1, c2, z[0], ev)
     sd = z[1]
     sdd = z[2]
     w00 = 0.0
