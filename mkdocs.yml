@@ -41,7 +41,7 @@ nav:
       - vf_envs.control: api/control.md
       - vf_envs.sim: api/sim.md
       - vf_envs.metrics: api/metrics.md
-      - vf_envs.testing: api/testing.md
+      - vf_envs.phase.checker: api/checker.md
       - baselines: api/baselines.md
   - Design: design.md
 

@@ -13,7 +13,7 @@ environments of a simulated Panda under admittance guidance
 A task of your own is a :class:`vf_envs.envs.Task` subclass passed to
 :func:`register_task` (docs/design.md §4); a phase updater of your own is
 checked against the built-in updaters' contract by
-:func:`vf_envs.testing.check_updater`.
+:func:`vf_envs.phase.checker.check_updater`.
 """
 
 import vf_envs._numba_cache  # noqa: F401 - first: the kernels' cache stamp covers every kernel file

@@ -1,4 +1,4 @@
-"""vf_envs.testing.check_updater: the built-in updaters pass, each deliberately broken one fails its property.
+"""vf_envs.phase.checker.check_updater: the built-in updaters pass, each deliberately broken one fails its property.
 
 The broken updaters are small subclasses of the built-in ones that break one
 property each; every one must fail exactly that property, by name, so that a
@@ -17,7 +17,7 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-import vf_envs.testing as vt
+import vf_envs.phase.checker as vt
 from vf_envs.errors import VFError
 from vf_envs.phase import (
     GaussNewtonUpdater,
@@ -27,7 +27,7 @@ from vf_envs.phase import (
     get_updater_class,
     make_updater,
 )
-from vf_envs.testing import PROPERTIES, UpdaterCheckError, UpdaterReport, check_updater
+from vf_envs.phase.checker import PROPERTIES, UpdaterCheckError, UpdaterReport, check_updater
 
 NOT_GUIDING = {"end_clamp", "convergence"}  # what does not apply to an updater that does not guide ("gc")
 
@@ -233,15 +233,23 @@ def test_the_report_table():
 
 
 def test_the_module_docstring_example_runs(capsys):
-    """The example of vf_envs.testing (used by the docs) runs as written, in a module of its own."""
+    """The example of vf_envs.phase.checker (used by the docs) runs as written, in a module of its own."""
     match = re.search(r"::\n\n(.*?)\n\n(?=\S)", vt.__doc__, re.S)
-    assert match, "no literal block in vf_envs.testing's docstring"
+    assert match, "no literal block in the checker's docstring"
     code = textwrap.dedent(match.group(1))
     module = types.ModuleType("testing_docstring_example")
     sys.modules[module.__name__] = module  # so that its classes pickle, as in a script
     try:
-        exec(compile(code, "vf_envs.testing docstring", "exec"), module.__dict__)
+        exec(compile(code, "vf_envs.phase.checker docstring", "exec"), module.__dict__)
     finally:
         sys.modules.pop(module.__name__, None)
     out = capsys.readouterr().out
     assert out.startswith("check_updater(LowPassNearest): 12 properties, 12 passed, 0 failed")
+
+
+def test_the_checker_keeps_its_first_name():
+    """``vf_envs.testing`` is the checker module itself, not a copy of its names."""
+    import vf_envs.testing
+    from vf_envs.testing import check_updater as first_name
+
+    assert vf_envs.testing is vt and first_name is check_updater

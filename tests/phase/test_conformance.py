@@ -1,6 +1,6 @@
 """Conformance suite: every registered updater that guides honours the PhaseUpdater contract.
 
-Each property is implemented once, in :mod:`vf_envs.testing` (the public
+Each property is implemented once, in :mod:`vf_envs.phase.checker` (the public
 ``check_updater`` runs the same functions on anyone's updater); here they run
 over every registered updater, one test per property. The null updater "gc"
 (no fixture) has its own tests at the end.
@@ -9,9 +9,9 @@ over every registered updater, one test per property. The null updater "gc"
 import numpy as np
 import pytest
 
-from vf_envs import testing
 from vf_envs.errors import VFError
 from vf_envs.phase import PhaseState, PhaseUpdater, available_updaters, get_updater_class, make_updater
+from vf_envs.phase import checker as testing
 
 UPDATERS = tuple(name for name in available_updaters() if get_updater_class(name).guides)
 

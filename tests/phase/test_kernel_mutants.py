@@ -54,21 +54,27 @@ def _copy_project(dest: Path) -> None:
 
 
 def _failures(project: Path) -> set[str]:
-    """The test files with a failure when the copy at ``project`` runs the object-API and the env tests."""
+    """The test files with a failure when the copy at ``project`` runs the object-API tests, then the env tests.
+
+    Each group stops at its first failure (one red test per path is the claim); the second group loads the
+    kernels the first compiled (one cache directory per copy).
+    """
     env = {**os.environ, "PYTHONPATH": str(project), "NUMBA_CACHE_DIR": str(project / ".numba"), "MPLBACKEND": "Agg"}
     env.pop("VF_NO_SKIPS", None)
     probe = subprocess.run([sys.executable, "-c", "import vf_envs; print(vf_envs.__file__)"], cwd=project, env=env,
                            capture_output=True, text=True)  # fmt: skip
     assert probe.stdout.strip().startswith(str(project)), probe.stdout + probe.stderr  # the copy, not the install
-    junit = project / "junit.xml"
-    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-k", "not v0",
-                          f"--junitxml={junit}", *OBJECT_TESTS, *ENV_TESTS], cwd=project, env=env,
-                         capture_output=True, text=True, timeout=1800)  # fmt: skip
-    assert run.returncode in (0, 1), f"the tests did not run (exit {run.returncode}): {run.stdout[-2000:]}{run.stderr[-2000:]}"
     failed = set()
-    for case in ET.parse(junit).iter("testcase"):
-        if case.find("failure") is not None or case.find("error") is not None:
-            failed.add(case.get("classname", "").replace(".", "/") + ".py")
+    for group, tests in (("object", OBJECT_TESTS), ("env", ENV_TESTS)):
+        junit = project / f"junit-{group}.xml"
+        run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-k", "not v0",
+                              f"--junitxml={junit}", *tests], cwd=project, env=env, capture_output=True, text=True,
+                             timeout=1800)  # fmt: skip
+        assert run.returncode in (0, 1), (f"the {group} tests did not run (exit {run.returncode}): "
+                                          f"{run.stdout[-2000:]}{run.stderr[-2000:]}")  # fmt: skip
+        for case in ET.parse(junit).iter("testcase"):
+            if case.find("failure") is not None or case.find("error") is not None:
+                failed.add(case.get("classname", "").replace(".", "/") + ".py")
     return failed
 
 

@@ -11,7 +11,7 @@ frozen ``Config`` dataclass (subclass of :class:`UpdaterConfig`), implement
 :meth:`PhaseUpdater.prepare` and :meth:`PhaseUpdater.advance`, and decorate
 it with :func:`vf_envs.phase.register_updater`. Input checks, the end-of-curve
 rule and the state bookkeeping live here, once for all updaters;
-:func:`vf_envs.testing.check_updater` checks a new one against the contract.
+:func:`vf_envs.phase.checker.check_updater` checks a new one against the contract.
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ def arc_centre_pass(arc: Curve, offset: float = 0.001, speed: float = 0.05, dt: 
 
     :func:`chord_pass` through the EDS of the center-reaching arc (paper
     Fig. 1): there the nearest point swings across the arc at about r v/ε
-    (eq. 10). The updater comparison and :func:`vf_envs.testing.check_near_eds`
+    (eq. 10). The updater comparison and :func:`vf_envs.phase.checker.check_near_eds`
     replay it.
     """
     centre = arc.osculating_center(arc.length / 2)
