@@ -241,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.ship:
             return _ship(not args.no_progress)
+        stem = args.name or Path(str(args.shape)).stem
+        if stem in ("", ".", "..") or Path(stem).name != stem or "/" in stem or "\\" in stem:
+            raise VFError(f"--name must be a file stem inside --out (no directory), got {stem!r}")
         if args.interactive:
             demo = record_interactive(args.shape, args.duration)
         else:
@@ -248,7 +251,6 @@ def main(argv: list[str] | None = None) -> int:
                                         hand=args.hand, seed=args.seed, mean_speed=args.speed, pause=args.pause,
                                         progress=not args.no_progress)  # fmt: skip
         curve = Curve.from_demonstration(demo, args.spacing)
-        stem = args.name or Path(str(args.shape)).stem
         demo_path = args.out / f"{stem}_demonstration.{args.format}"
         curve_path = args.out / f"{stem}_curve.npz"
         demo.save(demo_path)

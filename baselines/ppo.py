@@ -643,6 +643,10 @@ def _timing_callbacks(model: Any) -> tuple[Any, dict[str, float]]:
     return Timing(), times
 
 
+#: The longest training run accepted, in environment steps (2000-4000 steps/s here: about two months).
+MAX_TIMESTEPS = 10**10
+
+
 def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, out: str | os.PathLike[str], *,
           n_envs: int | None = None,
           config: dict[str, Any] | None = None, observation: HumanObservationConfig | None = None,
@@ -678,6 +682,9 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
     for name, value in (("timesteps", timesteps), ("n_envs", DEFAULT_ENVS if n_envs is None else n_envs)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise VFError(f"{name} must be an integer >= 1, got {value!r}")
+    if timesteps > MAX_TIMESTEPS:
+        raise VFError(f"timesteps must be at most {MAX_TIMESTEPS:.0e}, got {timesteps!r} (months of training at this "
+                      "package's speed: a typo?)")  # fmt: skip
     cfg = ppo_config(config)
     observation, costs, loop = observation or default_observation(task), costs or default_costs(task), loop or HumanLoop()
     n_envs = DEFAULT_ENVS if n_envs is None else int(n_envs)

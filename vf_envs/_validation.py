@@ -37,6 +37,18 @@ def positive_float(name: str, value: Any) -> float:
     return out
 
 
+def bounded_float(name: str, value: Any, low: float, high: float, why: str, *, low_open: bool = False) -> float:
+    """Return ``value`` as a float in [low, high] ((low, high] with ``low_open``), or raise.
+
+    The error names ``name``, the range and ``why`` (what the bounds stand for).
+    """
+    out = finite_float(name, value)
+    if out > high or out < low or (low_open and out == low):
+        left = "(" if low_open else "["
+        raise VFError(f"{name} must lie in {left}{low:g}, {high:g}], got {value!r} ({why})")
+    return out
+
+
 def nonnegative_float(name: str, value: Any) -> float:
     """Return ``value`` as a float >= 0, or raise naming ``name``."""
     out = finite_float(name, value)

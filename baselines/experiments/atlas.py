@@ -319,7 +319,7 @@ def _parser():
     import argparse
 
     from baselines._common import OneLineParser
-    from baselines.experiments.cli import add_backend_arguments, add_import_argument
+    from baselines.experiments.cli import add_backend_arguments, add_import_argument, output_directory
     from baselines.experiments.protocol import PROTOCOLS
 
     axes_help = "; ".join(f"{name}: {', '.join(values)}" for name, (_, values) in AXES.items())
@@ -342,7 +342,8 @@ def _parser():
     p.add_argument("--tasks", default=None, help="comma-separated tasks (default: the paper's two)")
     add_import_argument(p)
     p.add_argument("--duration", type=float, default=None, help="override every run's duration [s]")
-    p.add_argument("--out", type=Path, default=Path("reports/atlas"), help="output directory (default reports/atlas)")
+    p.add_argument("--out", type=output_directory, default=Path("reports/atlas"),
+                   help="output directory (default reports/atlas)")
     p.add_argument("--workers", type=int, default=None, help="worker processes or local Ray CPUs (default: all cores)")
     add_backend_arguments(p)
     p.add_argument("--no-figures", action="store_true", help="skip atlas.png (and the pooled reports' figures)")

@@ -89,7 +89,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--protocol", default="quick", choices=sorted(PROTOCOLS),
                    help="quick: a few minutes; paper: the paper's 86 runs (default: quick)")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed of the users and of every run (default 0)")
-    p.add_argument("--out", type=Path, default=Path("reports/latest"), help="output directory (default reports/latest)")
+    p.add_argument("--out", type=output_directory, default=Path("reports/latest"),
+                   help="output directory (default reports/latest)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--updaters", default=None,
                    help=f"comma-separated subset of {','.join(ALL_UPDATERS)} (default: each task's own: gn,lqt in "
@@ -139,6 +140,13 @@ def finding_lines(summary: dict) -> list[str]:
     return [f"{item['verdict']:>9}  {item['name']}: {item['measured']}" for item in summary.get("findings", [])]
 
 
+def output_directory(text: str) -> Path:
+    """``--out``: a directory named by a non-empty path ("" would put the report's files in the working directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must name a directory, got {text!r}")
+    return Path(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``vf-report`` console script."""
     parser = _parser()
@@ -153,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
         if not tasks or set(tasks) - set(TASKS):
             bad = ", ".join(sorted(set(tasks) - set(TASKS))) or "(empty)"
             raise VFError(f"--tasks: unknown {bad}; registered: {', '.join(TASKS)}")
+        repeated = sorted({t for t in tasks if tasks.count(t) > 1})
+        if repeated:
+            raise VFError(f"--tasks names {', '.join(repeated)} more than once (its runs would be pooled twice)")
         if args.workers is not None and args.workers < 1:
             raise VFError(f"--workers must be >= 1, got {args.workers}")
         check_backend_arguments(args)
@@ -203,7 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"vf-report: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # the output directory: not creatable, not writable, a file in the way
-        print(f"vf-report: error: cannot write to {str(args.out)!r} ({exc.strerror or exc})", file=sys.stderr)
+        where = str(exc.filename2 or exc.filename or args.out)  # the entry in the way (a rename: its target)
+        print(f"vf-report: error: cannot write to {where!r} ({exc.strerror or exc})", file=sys.stderr)
         return 2
     except RuntimeError as exc:
         print(f"vf-report: {exc}", file=sys.stderr)

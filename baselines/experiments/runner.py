@@ -27,7 +27,7 @@ import os
 import re
 import time
 import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
@@ -348,41 +348,98 @@ TABLE_PERIOD = 5.0
 BACKENDS = ("local", "ray")
 
 
-def _run_ray(pending: Sequence[RunSpec], population_seed: int | None, n_users: int, workers: int | None,
-             address: str | None):  # fmt: skip
-    """(spec, (log, row) or the exception it raised) for each run, as Ray tasks finish.
+class SerialBackend:
+    """Every run in this process, one after the other (``workers=1``, or a single pending run)."""
 
-    Each task runs :func:`execute_run` and returns the log and row to this
-    process, which writes them: a cluster needs no shared file system. Without
-    ``address`` a local Ray instance with ``workers`` CPUs is started (and shut
-    down at the end); with one, this process joins that cluster (``"auto"``:
-    the one this machine belongs to, e.g. started by ``ray up``).
+    def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path) -> None:
+        self.population_seed, self.n_users, self.runs_dir = population_seed, n_users, runs_dir
+
+    def results(self, pending: Sequence[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any] | Exception]]:
+        """(spec, its row, saved, or the exception it raised), as the runs finish."""
+        for spec in pending:
+            try:
+                row = _work(spec, self.population_seed, self.n_users, str(self.runs_dir))
+            except Exception as exc:  # noqa: BLE001 - the sweep reports every failed run at the end
+                yield spec, exc
+                continue
+            yield spec, row
+
+
+class ProcessBackend(SerialBackend):
+    """Worker processes on this machine (spawned; they exit with their parent, :mod:`baselines._reaper`)."""
+
+    def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path, workers: int) -> None:
+        super().__init__(population_seed, n_users, runs_dir)
+        self.workers = workers
+
+    def results(self, pending: Sequence[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any] | Exception]]:
+        ctx = multiprocessing.get_context("spawn")
+        modules = _extension_modules(pending)
+        # The reaper covers a worker whose parent dies before its initializer armed the parent-death signal.
+        with _reaper.guarding(), ProcessPoolExecutor(max_workers=min(self.workers, len(pending)), mp_context=ctx,
+                                                     initializer=_import_all, initargs=(modules,)) as pool:  # fmt: skip
+            futures = {pool.submit(_work, s, self.population_seed, self.n_users, str(self.runs_dir)): s
+                       for s in pending}  # fmt: skip
+            try:
+                while futures:
+                    complete, _ = wait(futures, return_when=FIRST_COMPLETED)
+                    for fut in complete:
+                        spec = futures.pop(fut)
+                        try:
+                            row = fut.result()
+                        except Exception as exc:  # noqa: BLE001 - the sweep reports every failed run at the end
+                            yield spec, exc
+                            continue
+                        yield spec, row
+            except BaseException:  # Ctrl-C, or the sweep stopped consuming (GeneratorExit): do not wait for the rest
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+
+
+class RayBackend(SerialBackend):
+    """Ray tasks; this process writes each run's files as its task returns them (no shared file system needed).
+
+    Each task runs :func:`execute_run`. Without ``address`` a local Ray
+    instance with ``workers`` CPUs is started (and shut down at the end); with
+    one, this process joins that cluster (``"auto"``: the one this machine
+    belongs to, e.g. started by ``ray up``).
     """
-    try:
-        import ray
-    except ImportError as exc:
-        raise VFError("backend 'ray' needs Ray: pip install 'vf_envs[cluster]'") from exc
-    started = not ray.is_initialized()
-    # A local instance: its helpers must not outlive a killed driver (baselines._reaper).
-    with _reaper.guarding(started and not address):
-        if started:
-            options = {"address": address} if address else {"num_cpus": workers or os.cpu_count() or 1}
-            ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
+
+    def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path, workers: int | None,
+                 address: str | None) -> None:  # fmt: skip
+        super().__init__(population_seed, n_users, runs_dir)
+        self.workers, self.address = workers, address
+
+    def results(self, pending: Sequence[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any] | Exception]]:
         try:
-            remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-            modules = _extension_modules(pending)
-            refs = {remote.remote(spec, _population_seed(spec, population_seed), n_users, modules): spec for spec in pending}
-            while refs:
-                done, _ = ray.wait(list(refs), num_returns=1)
-                for ref in done:
-                    spec = refs.pop(ref)
-                    try:
-                        yield spec, ray.get(ref)
-                    except ray.exceptions.RayTaskError as exc:
-                        yield spec, exc.as_instanceof_cause()
-        finally:
+            import ray
+        except ImportError as exc:
+            raise VFError("backend 'ray' needs Ray: pip install 'vf_envs[cluster]'") from exc
+        started = not ray.is_initialized()
+        # A local instance: its helpers must not outlive a killed driver (baselines._reaper).
+        with _reaper.guarding(started and not self.address):
             if started:
-                ray.shutdown()
+                options = {"address": self.address} if self.address else {"num_cpus": self.workers or os.cpu_count() or 1}
+                ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
+            try:
+                remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+                modules = _extension_modules(pending)
+                refs = {remote.remote(spec, _population_seed(spec, self.population_seed), self.n_users, modules): spec
+                        for spec in pending}  # fmt: skip
+                while refs:
+                    done, _ = ray.wait(list(refs), num_returns=1)
+                    for ref in done:
+                        spec = refs.pop(ref)
+                        try:
+                            log, row = ray.get(ref)
+                        except ray.exceptions.RayTaskError as exc:
+                            yield spec, exc.as_instanceof_cause()
+                            continue
+                        _save_run(self.runs_dir, log, row)
+                        yield spec, row
+            finally:
+                if started:
+                    ray.shutdown()
 
 
 def _ray_task(spec: RunSpec, population_seed: int, n_users: int, modules: Sequence[str]):
@@ -467,10 +524,11 @@ def run_sweep(
             With Ray and no ``address``: the CPUs of the local Ray instance.
         progress: show a progress bar with ETA (tqdm).
         on_done: called with each new row (in this process).
-        backend: "local" (worker processes on this machine) or "ray" (Ray
-            tasks; :func:`_run_ray`). Both run :func:`execute_run` with the
-            same arguments and this process writes the same files, so the
-            rows are bit-identical and a sweep resumes on either.
+        backend: "local" (this process, :class:`SerialBackend`, or worker
+            processes on this machine, :class:`ProcessBackend`) or "ray" (Ray
+            tasks, :class:`RayBackend`). All run :func:`execute_run` with the
+            same arguments and write the same files, so the rows are
+            bit-identical and a sweep resumes on either.
         address: the Ray cluster's address ("auto": the one this machine
             belongs to); None starts a local instance.
     """
@@ -516,45 +574,23 @@ def run_sweep(
             _write_table(out, table_rows())
             last_table[0] = now
 
+    if backend == "ray":
+        runner = RayBackend(population_seed, n_users, runs_dir, workers, address)
+    elif workers == 1 or len(pending) <= 1:
+        runner = SerialBackend(population_seed, n_users, runs_dir)
+    else:
+        runner = ProcessBackend(population_seed, n_users, runs_dir, workers)
     errors: list[str] = []
     try:
-        if backend == "ray" and pending:
-            for spec, result in _run_ray(pending, population_seed, n_users, workers, address):
+        results = runner.results(pending) if pending else (r for r in ())
+        try:
+            for spec, result in results:
                 if isinstance(result, BaseException):
                     errors.append(f"{spec.run_id}: {type(result).__name__}: {result}")
                     continue
-                log, row = result
-                _save_run(runs_dir, log, row)
-                finished(row)
-        elif workers == 1 or len(pending) <= 1:
-            for spec in pending:
-                try:
-                    row = _work(spec, population_seed, n_users, str(runs_dir))
-                except Exception as exc:  # noqa: BLE001 - report every failed run at the end
-                    errors.append(f"{spec.run_id}: {type(exc).__name__}: {exc}")
-                    continue
-                finished(row)
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            modules = _extension_modules(pending)
-            # The reaper covers a worker whose parent dies before its initializer armed the parent-death signal.
-            with _reaper.guarding(), ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx,
-                                                         initializer=_import_all, initargs=(modules,)) as pool:  # fmt: skip
-                futures = {pool.submit(_work, s, population_seed, n_users, str(runs_dir)): s for s in pending}
-                try:
-                    while futures:
-                        complete, _ = wait(futures, return_when=FIRST_COMPLETED)
-                        for fut in complete:
-                            spec = futures.pop(fut)
-                            try:
-                                row = fut.result()
-                            except Exception as exc:  # noqa: BLE001 - report every failed run at the end
-                                errors.append(f"{spec.run_id}: {type(exc).__name__}: {exc}")
-                                continue
-                            finished(row)
-                except BaseException:
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    raise
+                finished(result)
+        finally:
+            results.close()  # at once, not when the traceback lets go: a backend stops its workers in it
     except BaseException:  # Ctrl-C or a crash: the table lists every run that finished, then the error goes on
         with contextlib.suppress(OSError):
             _write_table(out, table_rows())

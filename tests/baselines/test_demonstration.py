@@ -227,6 +227,16 @@ def test_cli_writes_csv(tmp_path):
     assert Curve.load(tmp_path / "arc_curve.npz").fit_report.data == "recording"
 
 
+@pytest.mark.parametrize("name", ["../outside/x", "/abs/path", "..", "sub/x"])
+def test_cli_writes_nothing_outside_out(tmp_path, capsys, name):
+    out = tmp_path / "out"
+    args = ["--shape", "arc", "--speed", "0.1", "--pause", "0", "--out", str(out), "--no-progress", "--name", name]
+    assert demonstration.main(args) == 2
+    err = capsys.readouterr().err
+    assert "--name must be a file stem inside --out" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == []
+
+
 @pytest.mark.parametrize("case", ["bad_shape", "negative_speed", "out_under_a_file"])
 def test_cli_errors_are_one_line(tmp_path, capsys, case):
     blocker = tmp_path / "a_file"

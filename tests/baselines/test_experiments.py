@@ -146,7 +146,8 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
 @pytest.mark.parametrize(
     "args",
     [["--protocol", "huge"], ["--updaters", "gn,newton"], ["--workers", "0"], ["--users", "0"],
-     ["--duration", "-1"], ["--seed", "abc"], ["--bogus"]],  # fmt: skip
+     ["--duration", "-1"], ["--seed", "abc"], ["--bogus"], ["--out", ""], ["--out", " "],
+     ["--tasks", "target_following,target_following"]],  # fmt: skip
 )
 def test_bad_arguments_exit_nonzero_with_one_line(args, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "baselines.experiments.cli", "--out", str(tmp_path), *args],
@@ -235,3 +236,15 @@ def test_vf_report_imports_an_updater_of_ones_own_in_its_workers(tmp_path):
     with open(tmp_path / "out" / "results.csv") as fh:
         updaters = sorted(row["updater"] for row in csv.DictReader(fh))
     assert updaters == ["gn", "gn", "my_gn", "my_gn"]
+
+
+def test_an_entry_in_the_way_is_named(tmp_path):
+    """A directory where the report writes a file: one line naming that entry, not only --out."""
+    out = tmp_path / "out"
+    (out / "results.csv").mkdir(parents=True)
+    proc = subprocess.run([sys.executable, "-m", "baselines.experiments.cli", "--out", str(out), "--users", "1",
+                           "--duration", "0.2", "--updaters", "gn", "--tasks", "center_reaching", "--no-progress",
+                           "--no-figures"], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and f"cannot write to {str(out / 'results.csv')!r}" in lines[0], proc.stderr

@@ -212,6 +212,7 @@ def test_a_users_directory_loads_and_acts_like_the_shipped_one(tmp_path):
      ["--task", "target_following", "--timesteps", "10", "--updater", "lqt,newton"],
      ["--task", "target_following", "--timesteps", "10", "--vec-env", "threads"],
      ["--task", "target_following", "--timesteps", "10", "--config", "/no/such.json"],
+     ["--task", "target_following", "--timesteps", "1000000000000000"],
      ["--timesteps", "10"]],  # fmt: skip
 )
 def test_vf_train_rejects_bad_arguments_with_one_line(args, tmp_path):

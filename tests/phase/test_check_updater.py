@@ -253,3 +253,9 @@ def test_the_checker_keeps_its_first_name():
     from vf_envs.testing import check_updater as first_name
 
     assert vf_envs.testing is vt and first_name is check_updater
+
+
+@pytest.mark.parametrize("kwargs", [{"properties": []}, {"properties": ["range"], "skip": ["range"]}])
+def test_a_check_of_nothing_is_refused(kwargs):
+    with pytest.raises(VFError, match="nothing to check"):
+        check_updater("gn", **kwargs)

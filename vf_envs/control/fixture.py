@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from vf_envs._validation import positive_float
+from vf_envs._validation import bounded_float, positive_float
 from vf_envs.control.admittance import Admittance, AdmittanceConfig
 from vf_envs.control.cartesian import CartesianGains
 from vf_envs.control.loop import FixtureLoop, fixture_tick
@@ -73,7 +73,9 @@ class FixtureController:
         self.gains = CartesianGains() if gains is None else gains
         if not isinstance(self.gains, CartesianGains):
             raise VFError(f"gains must be a CartesianGains, got {type(gains).__name__}")
-        self.reference_cutoff = None if reference_cutoff is None else positive_float("reference_cutoff", reference_cutoff)
+        self.reference_cutoff = None if reference_cutoff is None else bounded_float(
+            "reference_cutoff", reference_cutoff, 1e-3, 0.5 / self.dt,
+            "Hz: from a thousandth of a hertz to the control rate's Nyquist frequency, 0.5/dt", low_open=True)
         self._alpha = 0.0 if reference_cutoff is None else 1.0 - math.exp(-2.0 * math.pi * self.reference_cutoff * dt)
         self.torque_limits = np.array(torque_limits, dtype=np.float64)
         self.home = np.array(home, dtype=np.float64)

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from vf_envs._validation import boolean, choice, nonnegative_float, positive_float, vector3
+from vf_envs._validation import boolean, bounded_float, choice, positive_float, vector3
 from vf_envs.control import AdmittanceConfig, ArmImpedance, CartesianGains, FixtureController, HumanHand
 from vf_envs.control.admittance import DEFAULT_ADMITTANCE_FORM, admittance_form
 from vf_envs.control.hand import NOISE_CHANNELS
@@ -48,6 +48,13 @@ _POS_BOUND, _VEL_BOUND = 2.0, 10.0
 PHYSICS_DT_RANGE = (1e-5, 0.01)
 #: [s] the longest agent step (one observation and action).
 MAX_AGENT_DT = 1.0
+#: [m] ``hand_reach``: from 0.1 mm (an action would move the hand less than the encoders resolve at the EE) to 1 m
+#: (beyond the Panda's 855 mm reach, Franka's datasheet).
+HAND_REACH_RANGE = (1e-4, 1.0)
+#: [N] ``max_force``: from 0.1 N to 1 kN, beyond any person's push on a handle.
+MAX_FORCE_RANGE = (0.1, 1000.0)
+#: The largest reward weight or failure penalty: a reward term stays far inside float32 (SB3's buffers).
+MAX_REWARD_WEIGHT = 1e6
 
 #: [m] A curve whose ends are nearer than this is closed: a hand a couple of centimetres off the
 #: curve would be as near to one end as to the other (``closed_curve``).
@@ -310,23 +317,26 @@ class VirtualFixtureEnv(gym.Env):
         self.updater: PhaseUpdater = make_updater(updater, **opts)
         self._n_updater = _ratio("updater_dt", self.updater.dt, self.control_dt, "control_dt")
 
-        self.hand_reach = positive_float("hand_reach", hand_reach)
+        self.hand_reach = bounded_float("hand_reach", hand_reach, *HAND_REACH_RANGE,
+                                        "m: from what the encoders resolve to beyond the Panda's reach")
         arm = self._make_arm(operator_profile)
-        max_force = positive_float("max_force", max_force)
+        max_force = bounded_float("max_force", max_force, *MAX_FORCE_RANGE, "N: up to beyond any person's push")
         admittance = self._make_admittance(admittance, reference)
         self.sensor_noise = sensor_noise_config(sensor_noise)
         self.observe_phase = boolean("observe_phase", observe_phase)
         self.observation_mode = choice("observation", observation, OBSERVATIONS)
         self.record = boolean("record", record)
+        why = "a reward term must stay far inside float32's range"
         self.weights = {
-            "tracking": nonnegative_float("tracking_weight", tracking_weight),
-            "effort": nonnegative_float("effort_weight", effort_weight),
-            "force_rate": nonnegative_float("force_rate_weight", force_rate_weight),
+            "tracking": bounded_float("tracking_weight", tracking_weight, 0.0, MAX_REWARD_WEIGHT, why),
+            "effort": bounded_float("effort_weight", effort_weight, 0.0, MAX_REWARD_WEIGHT, why),
+            "force_rate": bounded_float("force_rate_weight", force_rate_weight, 0.0, MAX_REWARD_WEIGHT, why),
         }
-        self.failure_penalty = nonnegative_float("failure_penalty", failure_penalty)
+        self.failure_penalty = bounded_float("failure_penalty", failure_penalty, 0.0, MAX_REWARD_WEIGHT, why)
         #: The safety limits the run is stopped at (None: "off"; :mod:`vf_envs.sim.safety`).
         self.safety: SafetyLimits | None = safety_limits(safety)
-        self.workspace_radius = positive_float("workspace_radius", workspace_radius)
+        self.workspace_radius = bounded_float("workspace_radius", workspace_radius, 0.0, _POS_BOUND,
+                                              "m: the observation's positions are bounded there", low_open=True)
 
         # Simulation, built once and reused by every reset.
         self.sim = PandaSim(self.curve, timestep=self.physics_dt)
@@ -434,6 +444,10 @@ class VirtualFixtureEnv(gym.Env):
         if isinstance(profile, ArmImpedance):
             return profile
         if isinstance(profile, Mapping):
+            unknown = sorted(map(repr, set(profile) - {f.name for f in dataclasses.fields(ArmImpedance)}))
+            if unknown:
+                raise VFError(f"operator_profile has unknown field(s) {', '.join(unknown)}; valid: "
+                              f"{', '.join(f.name for f in dataclasses.fields(ArmImpedance))}")  # fmt: skip
             return ArmImpedance(**profile)
         arm = getattr(profile, "arm", None)
         if isinstance(arm, ArmImpedance):
@@ -463,7 +477,7 @@ class VirtualFixtureEnv(gym.Env):
             raise VFError(f"reset() takes no options (the start is the task's), got {keys}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
             raise VFError(f"seed must be a non-negative integer or None, got {seed!r}")
-        super().reset(seed=seed)
+        super().reset(seed=None if seed is None else int(seed))  # Gymnasium takes a Python int only
         sim = self.sim
         sim.reset(self._q_start, hand_mass=self.arm.mass)
         s0 = self.task.start_phase(self.curve)

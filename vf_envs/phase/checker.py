@@ -953,6 +953,9 @@ def check_updater(
     raise_on_failure = boolean("raise_on_failure", raise_on_failure)
     chosen = _names("properties", PROPERTIES if properties is None else properties)
     skipped = set(_names("skip", skip))
+    if not [name for name in chosen if name not in skipped]:
+        raise VFError(f"nothing to check: properties={list(chosen)!r} with skip={sorted(skipped)!r} leaves no property; "
+                      f"available: {', '.join(PROPERTIES)}")  # fmt: skip
     subject = _subject(updater, options)
     results, seconds = [], {}
     for name in chosen:
