@@ -177,7 +177,7 @@ class VirtualFixtureEnv(gym.Env):
     (1 ms; 10 µs to 10 ms), ``control_dt`` (= physics_dt), ``updater_dt``
     (the updater's own), ``agent_dt`` (20 ms; at most 1 s) -- each a
     multiple of the previous;
-    ``action_mode``, ``hand_reach`` (0.1 m), ``max_force`` (40 N);
+    ``action_mode``, ``hand_reach`` (0.1 m; 0.1 mm to 1 m), ``max_force`` (40 N; 0.1 N to 1 kN);
     ``operator_profile`` (an ArmImpedance, a mapping of its fields, or an
     object with an ``arm`` attribute); ``admittance`` (AdmittanceConfig or
     mapping; defaults m = 1.5 kg, b = 15 N s/m, k = 200 N/m);
