@@ -84,7 +84,7 @@ def learned_policy(task: str, directory: str | os.PathLike[str] | None = None) -
     VFError names a task with no shipped policy, a directory that holds none, or one trained for
     another task.
     """
-    from baselines.ppo import SHIPPED_POLICIES, _read_meta, policy_digest, shipped_policy_dir
+    from baselines.ppo.files import SHIPPED_POLICIES, _read_meta, policy_digest, shipped_policy_dir
 
     if directory is None:
         if task not in SHIPPED_POLICIES:

@@ -162,9 +162,10 @@ def test_weights_of_another_input_size_are_refused_naming_the_size(tmp_path):
 def test_a_config_file_overrides_only_the_fields_it_names(tmp_path, monkeypatch):
     """vf-train --config: an object's fields go on top of the task's defaults (TASK_OBSERVATION, TASK_COSTS)."""
     import baselines.ppo as ppo
+    import baselines.ppo.cli
 
     seen = {}
-    monkeypatch.setattr(ppo, "train", lambda task, *a, **kw: (seen.update(kw), tmp_path)[1])
+    monkeypatch.setattr(baselines.ppo.cli, "train", lambda task, *a, **kw: (seen.update(kw), tmp_path)[1])
     config = tmp_path / "c.json"
     config.write_text(json.dumps({"observation": {"delay": 0.25}, "costs": {"jerk_weight": 0.3}}))
     for task, tracking in ((TF, ppo.MotorCosts().tracking_weight), (CR, ppo.TASK_COSTS[CR].tracking_weight)):

@@ -156,7 +156,7 @@ def test_the_jerk_warm_up_scales_the_smoothness_term():
 
 
 def test_the_warm_up_sets_the_factor_in_the_training_and_evaluation_envs_and_restarts_the_evaluation_users():
-    from baselines.ppo import _warmup_callback
+    from baselines.ppo.train import _warmup_callback
 
     class Envs:
         def __init__(self):
