@@ -1,5 +1,8 @@
 """Minimum-jerk LQT (eqs. 12-16): solvers agree, presets, Fig. 3 and the EDS pass."""
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 
@@ -171,3 +174,20 @@ def test_near_centre_pass_gn_peak_grows_as_the_offset_shrinks():
 def test_near_centre_pass_lqt_peak_stays_bounded():
     peaks = [_chord_pass_peak("lqt", eps, preset="center_reaching") for eps in EPSILONS]
     assert max(peaks) / min(peaks) < 1.5, peaks
+
+
+@pytest.mark.parametrize("copy_of", [copy.deepcopy, lambda u: pickle.loads(pickle.dumps(u))], ids=["deepcopy", "pickle"])
+def test_a_copy_keeps_its_warm_start_with_its_solver(monitor, copy_of):
+    """The warm start is a view of the solver's work array: a copy's controls follow its own solves."""
+    rng = np.random.default_rng(4)
+    upd = make_updater("lqt")
+    upd.reset(monitor, 0.3)
+    for k in range(5):
+        upd.update(monitor.position(0.3 + 0.001 * k) + rng.normal(0, 0.005, 3), monitor.d1(0.3) * 0.07)
+    twin = copy_of(upd)
+    np.testing.assert_array_equal(twin.controls, upd.controls)
+    x, xd = monitor.position(0.31), monitor.d1(0.31) * 0.07
+    a, b = upd.update(x, xd), twin.update(x, xd)
+    assert a == b and twin.held_jerk == upd.held_jerk
+    np.testing.assert_array_equal(twin.controls, upd.controls)
+    assert not np.array_equal(twin.controls, np.zeros_like(twin.controls))

@@ -29,7 +29,7 @@ import numpy as np
 from vf_envs._numba_cache import kernel
 from vf_envs.curves._kernels import eval_point_inlined
 
-__all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "lqt_parameters",
+__all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "W_U", "lqt_parameters",
            "lqt_riccati_solve", "lqt_step", "work_size", "work_views"]
 
 # The parameters: A (3x3, row-major), B (3,), qp (3,), qv (3,), qa, r, I_MAX, Δ_min, the x prediction step h, T_W.
@@ -39,6 +39,8 @@ N_LQT_PARAMS = 24
 # ws (T, 3), K (T-1, 3), kff (T-1).
 W_ITERATIONS, W_RESIDUAL, W_CONVERGED, W_COST, W_JERK = range(5)
 _W_HEAD = 5
+#: Where u starts in the work array.
+W_U = _W_HEAD
 
 
 def lqt_parameters(A, B, qp, qv, qa, r, max_iter, tol, lead, horizon) -> np.ndarray:

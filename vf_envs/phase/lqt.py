@@ -200,9 +200,16 @@ class LQTUpdater(PhaseUpdater):
         )  # fmt: skip
         # The solver's arrays, allocated once: the warm start u, the last solve's diagnostics and jerk, work space.
         self._work = np.zeros(lk.work_size(T))
-        self._u = lk.work_views(self._work, T)[0]
         if cfg.solver == "batch":
             self._Ss, self._Su = self._transfer_matrices()
+
+    @property
+    def _u(self) -> np.ndarray:
+        """The warm start u (T_W - 1,): a view of the work array, made on each use.
+
+        A copy or an unpickled updater then views its own array, not a copy of the original's.
+        """
+        return self._work[lk.W_U : lk.W_U + self.config.horizon - 1]
 
     @property
     def controls(self) -> np.ndarray:
