@@ -41,7 +41,7 @@ def test_the_bounds_themselves_are_accepted():
 
 
 def test_an_operator_profile_with_an_unknown_field_is_a_vferror():
-    with pytest.raises(VFError, match=r"operator_profile has unknown field\(s\) 'bogus'; valid: .*stiffness"):
+    with pytest.raises(VFError, match=r"operator_profile got unknown option\(s\) 'bogus'; valid options are .*stiffness"):
         gym.make(ENV, updater="gn", operator_profile={"bogus": 1})
 
 

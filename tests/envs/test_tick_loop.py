@@ -64,7 +64,8 @@ def _object_path_step(env, action):
     ft_noise = u.np_random.normal(0.0, u.sensor_noise.force, (u._n_agent, 3)) if u.sensor_noise.force > 0 else None
     jitter = u._jitter(u._n_agent)
     support = -u.arm.mass * sim.model.opt.gravity
-    stats, phase, since, rows = np.zeros(2), u._phase, getattr(u, "_object_path_since", 0), []
+    stats, rows = np.zeros(2), []
+    phase, since = getattr(u, "_object_path_phase", u._phase), getattr(u, "_object_path_since", 0)
     for k in range(u._n_agent):
         sim.step1()
         jac, jminv = sim.jacobians()
@@ -92,7 +93,7 @@ def _object_path_step(env, action):
         s = phase.s if updater.guides else np.nan
         mu_hat = fixture.mu_hat if updater.guides else np.full(3, np.nan)
         rows.append(np.r_[x_true, sampled, force, hand.force, s, mu_hat])
-    u._x_last, u._phase, u._object_path_since = x_true, phase, since
+    u._x_last, u._object_path_phase, u._object_path_since = x_true, phase, since
     return np.array(rows)
 
 

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from vf_envs._validation import boolean, bounded_float, choice, positive_float, vector3
+from vf_envs._validation import boolean, bounded_float, build_config, choice, positive_float, vector3
 from vf_envs.control import AdmittanceConfig, ArmImpedance, CartesianGains, FixtureController, HumanHand
 from vf_envs.control.admittance import DEFAULT_ADMITTANCE_FORM, admittance_form
 from vf_envs.control.hand import NOISE_CHANNELS
@@ -444,11 +444,7 @@ class VirtualFixtureEnv(gym.Env):
         if isinstance(profile, ArmImpedance):
             return profile
         if isinstance(profile, Mapping):
-            unknown = sorted(map(repr, set(profile) - {f.name for f in dataclasses.fields(ArmImpedance)}))
-            if unknown:
-                raise VFError(f"operator_profile has unknown field(s) {', '.join(unknown)}; valid: "
-                              f"{', '.join(f.name for f in dataclasses.fields(ArmImpedance))}")  # fmt: skip
-            return ArmImpedance(**profile)
+            return build_config(ArmImpedance, profile, owner="operator_profile")
         arm = getattr(profile, "arm", None)
         if isinstance(arm, ArmImpedance):
             return arm
@@ -467,8 +463,7 @@ class VirtualFixtureEnv(gym.Env):
         arm = self._make_arm(profile)
         self._hand = HumanHand(arm, self.physics_dt, max_force=self.max_force, mode=self.action_mode,
                                gravity=tuple(self.sim.model.opt.gravity))  # fmt: skip
-        self._loop = self._make_loop()
-        self.__dict__.pop("_phase", None)  # the running episode had the old arm: a reset is due
+        self._loop = self._make_loop()  # no phase in use: the running episode had the old arm, a reset is due
 
     # ---------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -483,8 +478,7 @@ class VirtualFixtureEnv(gym.Env):
         s0 = self.task.start_phase(self.curve)
         x0 = sim.ee_position()
         self._sensors.reset(self._q_start, x0)
-        self._phase = self.updater.reset(self.curve, s0)
-        self._diagnostics = None
+        self.updater.reset(self.curve, s0)
         self.fixture.reset(x0, s0, self._rotation)
         self._hand.reset(x0)
         self._loop.reset()
@@ -503,7 +497,7 @@ class VirtualFixtureEnv(gym.Env):
         return self._observation(), self._info(float(np.linalg.norm(x0 - self._target)), {})
 
     def step(self, action: Any):
-        if not hasattr(self, "_phase"):
+        if self._phase is None:
             raise VFError("call reset() before step()")
         a = self._check_action(action)
         if self._failure is not None:
@@ -521,8 +515,6 @@ class VirtualFixtureEnv(gym.Env):
         self._hand.command[:] = command
         loop = self._loop
         done, status = loop.run(n, self._target, hand_noise, ft_noise, jitter, rec)
-        if self.updater.guides:
-            self._phase, self._diagnostics = loop.phase, loop.diagnostics
         if status == _ticks.NON_FINITE:
             self._failure = "physics diverged (non-finite state)"
         elif status == _ticks.SAFETY_STOP:
@@ -579,7 +571,7 @@ class VirtualFixtureEnv(gym.Env):
 
     def _markers(self) -> Markers:
         """μ(s) (with a fixture, after a reset) and the hand's force from the EE (``render_force``)."""
-        if not hasattr(self, "_phase"):
+        if self._phase is None:
             return Markers()
         reference = self.curve.position(self._phase.s) if self.updater.guides else None
         if not self.render_force:
@@ -598,6 +590,11 @@ class VirtualFixtureEnv(gym.Env):
             self._renderer = None
 
     # --------------------------------------------------------------- the loop
+    @property
+    def _phase(self):
+        """The phase in use (the tick loop's; None before the first reset and after a new operator profile)."""
+        return self._loop.phase
+
     def _make_loop(self) -> _ticks.TickLoop:
         """The compiled tick loop over this env's simulator, sensors, fixture, hand and updater."""
         return _ticks.TickLoop(self.sim, self._sensors, self.fixture, self._hand, self.updater, self.safety,
@@ -691,7 +688,7 @@ class VirtualFixtureEnv(gym.Env):
             info[f"reward_{name}"] = value
         if self.updater.guides:
             info["phase"] = (self._phase.s, self._phase.sdot, self._phase.sddot)
-            diag = getattr(self, "_diagnostics", None)
+            diag = self._loop.diagnostics
             if diag is not None:
                 info["diagnostics"] = {"iterations": diag.iterations, "residual": diag.residual,
                                        "converged": diag.converged}  # fmt: skip

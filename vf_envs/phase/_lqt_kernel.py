@@ -29,8 +29,8 @@ import numpy as np
 from vf_envs._numba_cache import kernel
 from vf_envs.curves._kernels import eval_point_inlined
 
-__all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "W_U", "lqt_parameters",
-           "lqt_riccati_solve", "lqt_step", "work_size", "work_views"]
+__all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "W_U", "lqt_commit",
+           "lqt_parameters", "lqt_riccati_solve", "lqt_step", "work_size", "work_views"]
 
 # The parameters: A (3x3, row-major), B (3,), qp (3,), qv (3,), qa, r, I_MAX, Δ_min, the x prediction step h, T_W.
 L_A, L_B, L_QP, L_QV, L_QA, L_R, L_MAX_IT, L_TOL, L_LEAD, L_HORIZON = 0, 9, 12, 15, 18, 19, 20, 21, 22, 23
@@ -96,6 +96,22 @@ def lqt_step(breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, out):  # pragm
         breaks, c0, c1, c2, z0, u, x, xd, params[L_LEAD], A, B, params[L_QP : L_QP + 3], params[L_QV : L_QV + 3],
         params[L_QA], params[L_R], int(params[L_MAX_IT]), params[L_TOL], Z, Ws, ws, K, kff,
     )  # fmt: skip
+    lqt_commit(params, work, z0, it, du_norm, converged, cost, out)
+    return du_norm
+
+
+@kernel
+def lqt_commit(params, work, z0, it, du_norm, converged, cost, out):  # pragma: no cover - compiled
+    """Commit a solve of the warm start u in ``work``: z_1 = A z_0 + B u_0 into out[0:3], u_0 into out[3].
+
+    Then u is shifted by one step (the next solve's warm start) and the
+    solve's diagnostics and the jerk go into ``work``. Both solvers (Riccati,
+    batch) commit with it.
+    """
+    T = int(params[L_HORIZON])
+    u = work[W_U : W_U + T - 1]
+    A = params[L_A : L_A + 9].reshape((3, 3))
+    B = params[L_B : L_B + 3]
     jerk = u[0]
     for i in range(3):
         acc = B[i] * jerk
@@ -107,7 +123,6 @@ def lqt_step(breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, out):  # pragm
         u[k] = u[k + 1]
     work[W_ITERATIONS], work[W_RESIDUAL], work[W_CONVERGED], work[W_COST] = it, du_norm, converged, cost
     work[W_JERK] = jerk
-    return du_norm
 
 
 @kernel

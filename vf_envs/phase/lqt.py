@@ -227,13 +227,9 @@ class LQTUpdater(PhaseUpdater):
         """
         if self.config.solver == "riccati":
             return self._advanced("lqt", x, xdot)
-        work, z0 = self._work, self._state.as_array()
+        z0, z1 = self._state.as_array(), np.empty(4)
         it, du_norm, converged, cost = self._solve_batch(z0, x, xdot)
-        jerk = float(self._u[0])
-        z1 = self._A @ z0 + self._B * jerk
-        self._u[:-1] = self._u[1:].copy()  # warm start: shift by one step
-        work[lk.W_ITERATIONS], work[lk.W_RESIDUAL], work[lk.W_CONVERGED], work[lk.W_COST] = it, du_norm, converged, cost
-        work[lk.W_JERK] = jerk
+        lk.lqt_commit(self._params[kernels.K_LQT :], self._work, z0, it, du_norm, converged, cost, z1)
         self._diagnostics = self._kernel_diagnostics(float(du_norm))
         return float(z1[0]), float(z1[1]), float(z1[2])
 
