@@ -39,7 +39,9 @@ MUTANTS = [
 
 OBJECT_TESTS = ["tests/phase/test_gauss_newton.py", "tests/phase/test_virtual_mechanism.py",
                 "tests/phase/test_lqt.py::test_propagate_holds_the_jerk",
-                "tests/phase/test_lqt.py::test_riccati_and_batch_steps_agree", "tests/phase/test_conformance.py"]  # fmt: skip
+                "tests/phase/test_lqt.py::test_riccati_and_batch_steps_agree",
+                "tests/phase/test_lqt.py::test_the_commit_is_z1_and_the_shifted_warm_start",
+                "tests/phase/test_conformance.py"]  # fmt: skip
 ENV_TESTS = ["tests/envs/test_rollout_references.py", "tests/envs/test_fixture_physics.py"]
 _FILES = {name: {t.split("::")[0] for t in tests} for name, tests in (("object", OBJECT_TESTS), ("env", ENV_TESTS))}
 

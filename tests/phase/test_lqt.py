@@ -191,3 +191,23 @@ def test_a_copy_keeps_its_warm_start_with_its_solver(monitor, copy_of):
     assert a == b and twin.held_jerk == upd.held_jerk
     np.testing.assert_array_equal(twin.controls, upd.controls)
     assert not np.array_equal(twin.controls, np.zeros_like(twin.controls))
+
+
+@pytest.mark.parametrize("input_matrix", ["exact", "paper"])
+def test_the_commit_is_z1_and_the_shifted_warm_start(input_matrix):
+    """lqt_commit, which both solvers end with: z_1 = A z_0 + B u_0 (eq. 13), u shifted by one step (its last value
+    kept), the diagnostics and the jerk stored."""
+    from vf_envs.phase import _lqt_kernel as lk
+    from vf_envs.phase import kernels
+
+    upd = make_updater("lqt", horizon=6, input_matrix=input_matrix)
+    params, work = upd.kernel_parameters()[kernels.K_LQT :], np.zeros(lk.work_size(6))
+    u = np.array([3.0, -1.0, 2.0, 0.5, 4.0])
+    work[lk.W_U : lk.W_U + 5] = u
+    z0, out = np.array([0.2, 0.05, -0.3]), np.empty(4)
+    lk.lqt_commit(params, work, z0, 4, 0.007, True, 1.5, out)
+    a, b = discrete_system(0.01, input_matrix)
+    np.testing.assert_allclose(out[:3], a @ z0 + b * u[0], rtol=1e-14, atol=1e-16)
+    assert out[3] == u[0] == work[lk.W_JERK]
+    np.testing.assert_array_equal(work[lk.W_U : lk.W_U + 5], [-1.0, 2.0, 0.5, 4.0, 4.0])
+    assert (work[lk.W_ITERATIONS], work[lk.W_RESIDUAL], work[lk.W_CONVERGED], work[lk.W_COST]) == (4, 0.007, 1, 1.5)
