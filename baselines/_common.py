@@ -105,6 +105,20 @@ def die_with_parent() -> None:
     threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
 
 
+class RenamedOption(argparse.Action):
+    """An option with a former name (its option strings after the first): the former one still works and says so.
+
+    ``add_argument("--admittance-form", "--reference", action=RenamedOption, ...)``: ``--reference relative``
+    sets ``admittance_form`` and writes one line on stderr naming the new option.
+    """
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: D102
+        if option_string is not None and option_string != self.option_strings[0]:
+            sys.stderr.write(f"{parser.prog}: {option_string} is now called {self.option_strings[0]}; "
+                             f"{option_string} will be removed\n")  # fmt: skip
+        setattr(namespace, self.dest, values)
+
+
 class OneLineParser(argparse.ArgumentParser):
     """Bad arguments: one line on stderr, exit status 2."""
 

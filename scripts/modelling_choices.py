@@ -79,10 +79,10 @@ def _arc() -> Curve:
     return Curve.from_points(pts, 0.005, tolerance=1e-6)
 
 
-def kick_speeds(curve: Curve, updater: str, reference: str, ratio: float) -> tuple[float, float, str]:
+def kick_speeds(curve: Curve, updater: str, admittance_form: str, ratio: float) -> tuple[float, float, str]:
     """EE speed [m/s] 1 s and 2 s after a 1 N, 0.1 s kick along the arc, the EE held at r = ratio·R."""
     env = gym.make(TASK_ENV_IDS["target_following"], updater=updater, curve=curve, action_mode="force",
-                   sensor_noise=False, reference=reference, max_force=MAX_FORCE, max_episode_steps=10**9)  # fmt: skip
+                   sensor_noise=False, admittance_form=admittance_form, max_force=MAX_FORCE, max_episode_steps=10**9)  # fmt: skip
     env.reset(seed=0)
     u = env.unwrapped
     normal_force = u.admittance_config.stiffness[0] * ARC_RADIUS * (1.0 - ratio)  # K (R - r), towards the centre
@@ -121,7 +121,7 @@ def random_hand(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|---|")
     cases = [(t, f, u) for t in sorted(TASK_ENV_IDS) for f in ("relative", "static") for u in make_task(t).updaters]
     for task, form, updater in tqdm(cases, disable=args.no_progress, leave=False):
-        env = gym.make(TASK_ENV_IDS[task], updater=updater, reference=form)
+        env = gym.make(TASK_ENV_IDS[task], updater=updater, admittance_form=form)
         times, kinds = [], set()
         for episode in range(args.episodes):
             obs, _ = env.reset(seed=episode)
@@ -163,7 +163,7 @@ def filter_effect(args: argparse.Namespace) -> None:
         for uid in ids:
             profile = users[uid].dominant
             env = gym.make(TASK_ENV_IDS[task], updater=upd, operator_profile=profile.arm, record=True,
-                           sensor_noise=noise, reference="relative", reference_cutoff=cutoff,
+                           sensor_noise=noise, admittance_form="relative", reference_cutoff=cutoff,
                            max_episode_steps=10**9)  # fmt: skip
             operator = make_scripted_operator(task, profile, seed=args.seed * 1000 + uid + 1)
             obs, _ = env.reset(seed=args.seed * 1000 + uid)

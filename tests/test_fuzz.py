@@ -219,7 +219,7 @@ class _Reached(Exception):
 
 
 flags = st.lists(st.one_of(
-    st.sampled_from(["--protocol", "--seed", "--out", "--workers", "--updaters", "--operator", "--reference",
+    st.sampled_from(["--protocol", "--seed", "--out", "--workers", "--updaters", "--operator", "--admittance-form",
                      "--curves", "--lqt-x-prediction", "--sensor-noise", "--reaching-goal", "--tasks", "--users",
                      "--duration", "--no-figures", "--no-progress", "--bogus"]),
     st.sampled_from(["paper", "quick", "0", "-5", "2", "1e9", "inf", "nan", "gn,lqt", "", "static", "hold", "off",

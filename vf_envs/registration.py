@@ -34,7 +34,7 @@ _ENTRY = "vf_envs.envs.vf_env:VirtualFixtureEnv"
 #: The current version of every env id (``vf_envs/<env_name>-v<ENV_VERSION>``).
 ENV_VERSION = 1
 #: What ``-v0`` sets against the current defaults (docs/design.md §7.2; the envs' Version History).
-V0_DEFAULTS = {"reference": "relative", "safety": "off", "sensor_noise": {"timing_jitter": 0.0}}
+V0_DEFAULTS = {"admittance_form": "relative", "safety": "off", "sensor_noise": {"timing_jitter": 0.0}}
 #: The current Gymnasium id of each registered task (the one map; :func:`register_task` adds to it).
 TASK_ENV_IDS: dict[str, str] = {}
 

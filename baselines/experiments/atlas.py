@@ -39,6 +39,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -55,7 +56,7 @@ __all__ = ["AXES", "DEFAULT_AXES", "Cell", "load_grid", "parse_axis", "plan", "s
 
 #: Axis name -> (the RunSpec field it sets, its allowed values; the default first).
 AXES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "reference": ("reference", SETTINGS["reference"]),
+    "admittance_form": ("admittance_form", SETTINGS["admittance_form"]),
     "safety": ("safety", SETTINGS["safety"]),
     "lqt_x_prediction": ("lqt_x_prediction", SETTINGS["lqt_x_prediction"]),
     "lqt_dt": ("lqt_dt", SETTINGS["lqt_dt"]),
@@ -68,7 +69,7 @@ AXES: dict[str, tuple[str, tuple[str, ...]]] = {
 #: The grid of the README's atlas: the choices the findings were seen to depend on (docs/design.md §7.7) and
 #: the robot's safety limits, each default first.
 DEFAULT_AXES: dict[str, tuple[str, ...]] = {
-    "reference": ("static", "relative"),
+    "admittance_form": ("static", "relative"),
     "safety": ("panda", "off"),
     "lqt_x_prediction": ("hold", "constant_velocity"),
     "curve": ("demonstrated", "exact"),
@@ -85,7 +86,15 @@ def parse_axis(text: str) -> tuple[str, tuple[str, ...]]:
     return _check_axis(name.strip(), [v.strip() for v in values.split(",") if v.strip()])
 
 
+#: Former axis names -> their names now (accepted with a warning).
+RENAMED_AXES = {"reference": "admittance_form"}
+
+
 def _check_axis(name: Any, values: Any) -> tuple[str, tuple[str, ...]]:
+    if name in RENAMED_AXES:
+        warnings.warn(f"axis {name} is now called {RENAMED_AXES[name]}; {name} will be removed", FutureWarning,
+                      stacklevel=3)  # fmt: skip
+        name = RENAMED_AXES[name]
     if name not in AXES:
         raise VFError(f"unknown axis {name!r}; axes: {', '.join(AXES)}")
     allowed = AXES[name][1]
@@ -123,8 +132,14 @@ def load_grid(path: str | Path) -> dict[str, tuple[str, ...]]:
     if isinstance(data, dict) and set(data) == {"axes"}:
         data = data["axes"]
     if not isinstance(data, dict) or not data:
-        raise VFError(f"{path}: the grid must map axis names to lists of values, e.g. {{\"reference\": [\"relative\"]}}")
-    return dict(_check_axis(name, values) for name, values in data.items())
+        raise VFError(f"{path}: the grid must map axis names to lists of values, e.g. {{\"admittance_form\": [\"relative\"]}}")
+    axes: dict[str, tuple[str, ...]] = {}
+    for name, values in data.items():
+        name, values = _check_axis(name, values)
+        if name in axes:
+            raise VFError(f"{path}: axis {name} is given twice (under its name and its former name)")
+        axes[name] = values
+    return axes
 
 
 class Cell:

@@ -16,6 +16,8 @@ import statistics
 from dataclasses import dataclass
 from typing import Any
 
+from baselines.experiments.protocol import CR, TF
+
 __all__ = ["CALIBRATION_TARGETS", "STIFFNESS_EDGES", "CalibrationTarget", "bin_by_stiffness", "calibration",
            "calibration_lines", "ratios_with_stiffness"]
 
@@ -47,11 +49,11 @@ class CalibrationTarget:
 
 #: The targets: ‖e‖, DSJ(ẍ) in both forms and mean ‖F‖ in target following; the reach rate in center reaching.
 CALIBRATION_TARGETS = (
-    CalibrationTarget("target_following", "error_cm", "tracking error ‖e‖", 0.5, 2.0),
-    CalibrationTarget("target_following", "dsj_x", "DSJ(ẍ), eq. 21 as printed", 1 / 3, 3.0),
-    CalibrationTarget("target_following", "dsj_x_jerk", "DSJ(ẍ), squared jerk", 1 / 3, 3.0),
-    CalibrationTarget("target_following", "force_N", "mean ‖F‖", 0.5, 2.0),
-    CalibrationTarget("center_reaching", "reach_rate", "reach rate (within 1 cm)", 0.5, 2.0),
+    CalibrationTarget(TF, "error_cm", "tracking error ‖e‖", 0.5, 2.0),
+    CalibrationTarget(TF, "dsj_x", "DSJ(ẍ), eq. 21 as printed", 1 / 3, 3.0),
+    CalibrationTarget(TF, "dsj_x_jerk", "DSJ(ẍ), squared jerk", 1 / 3, 3.0),
+    CalibrationTarget(TF, "force_N", "mean ‖F‖", 0.5, 2.0),
+    CalibrationTarget(CR, "reach_rate", "reach rate (within 1 cm)", 0.5, 2.0),
 )
 
 

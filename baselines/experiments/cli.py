@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from baselines._common import OneLineParser, cli_logging, deliver_ctrl_c_from_callbacks
+from baselines._common import OneLineParser, RenamedOption, cli_logging, deliver_ctrl_c_from_callbacks
 from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, PROTOCOLS, SETTINGS, parse_updaters
 from baselines.experiments.report import mark_stale, write_report
 from baselines.experiments.runner import BACKENDS, load_results, report_settings, run_sweep
@@ -99,8 +99,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--operator", default="scripted", choices=("scripted", "ppo", "both"),
                    help="simulated users: scripted human models, shipped PPO policies, or both (default scripted)")  # fmt: skip
     add_policy_argument(p)
-    p.add_argument("--reference", default=SETTINGS["reference"][0], choices=SETTINGS["reference"],
-                   help="admittance form: static = eq. 17 as printed (default); relative = M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + "
+    p.add_argument("--admittance-form", "--reference", default=SETTINGS["admittance_form"][0],
+                   choices=SETTINGS["admittance_form"], action=RenamedOption, dest="admittance_form",
+                   help="static = eq. 17 as printed (default); relative = M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + "
                    "K(μ̂-μ) = F with μ̇, μ̈ of eq. 4")  # fmt: skip
     p.add_argument("--safety", default=SETTINGS["safety"][0], choices=SETTINGS["safety"],
                    help="panda: a run that crosses one of the Panda's limits ends in a safety stop, as the robot's "

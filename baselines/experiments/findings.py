@@ -53,6 +53,7 @@ from typing import Any, Protocol
 import numpy as np
 from scipy import stats
 
+from baselines.experiments.protocol import CR, TF
 from vf_envs import VFError
 from vf_envs.envs.task_metrics import NEAR_EDS
 from vf_envs.metrics import force_rates
@@ -198,7 +199,7 @@ class Finding:
 
 
 def _gn_lqt(rate: str, q: float, rule: str) -> Link:
-    return Link("center_reaching", PooledQuantile(rate, q), "gn", "lqt", rule)
+    return Link(CR, PooledQuantile(rate, q), "gn", "lqt", rule)
 
 
 _SMOOTHER = "\"The results in Table I show an improvement in smoothness with the proposed LQT algorithm\" (Sec. IV-C, Table I)"
@@ -206,21 +207,21 @@ _FIXTURES = ("gn", "lqt", "vm")
 
 
 def _below_gc(key: str) -> tuple[Link, ...]:
-    return tuple(Link("target_following", RowMean(key), u, "gc", "less") for u in _FIXTURES)
+    return tuple(Link(TF, RowMean(key), u, "gc", "less") for u in _FIXTURES)
 
 
 #: The paper's findings, in the order of the report.
 FINDINGS: tuple[Finding, ...] = (
     Finding("dsj_s", "DSJ(s), eq. 21 as printed: LQT < VM < GN",
-            (Link("target_following", RowMean("dsj_s"), "lqt", "vm", "less"),
-             Link("target_following", RowMean("dsj_s"), "vm", "gn", "less")), _SMOOTHER),
+            (Link(TF, RowMean("dsj_s"), "lqt", "vm", "less"),
+             Link(TF, RowMean("dsj_s"), "vm", "gn", "less")), _SMOOTHER),
     Finding("dsj_x", "DSJ(ẍ), eq. 21 as printed: LQT < GN and LQT < GC",
-            (Link("target_following", RowMean("dsj_x"), "lqt", "gn", "less"),
-             Link("target_following", RowMean("dsj_x"), "lqt", "gc", "less")), _SMOOTHER),
+            (Link(TF, RowMean("dsj_x"), "lqt", "gn", "less"),
+             Link(TF, RowMean("dsj_x"), "lqt", "gc", "less")), _SMOOTHER),
     Finding("dsj_x_order", "DSJ(ẍ), eq. 21 as printed, in Table I's order: LQT < VM < GN < GC",
-            (Link("target_following", RowMean("dsj_x"), "lqt", "vm", "less"),
-             Link("target_following", RowMean("dsj_x"), "vm", "gn", "less"),
-             Link("target_following", RowMean("dsj_x"), "gn", "gc", "less")), _SMOOTHER),
+            (Link(TF, RowMean("dsj_x"), "lqt", "vm", "less"),
+             Link(TF, RowMean("dsj_x"), "vm", "gn", "less"),
+             Link(TF, RowMean("dsj_x"), "gn", "gc", "less")), _SMOOTHER),
     Finding("eds_angle_spread", "Near the EDS: GN's d∠F/dt upper quartile and 95th percentile above LQT's",
             (_gn_lqt("angle", 0.75, "greater"), _gn_lqt("angle", 0.95, "greater")),
             "\"the GN case exhibits larger variations of the rate of change of ∠F\" (Sec. IV-B, Fig. 5e)"),
@@ -228,10 +229,10 @@ FINDINGS: tuple[Finding, ...] = (
             "of 2 (0.5-2)", (_gn_lqt("abs", 0.5, "within"),),
             "\"the rate of change of |F| is similar for both algorithms\" (Sec. IV-B, Fig. 5d)"),
     Finding("error_vs_gc", "Every updater's ‖e‖ equivalent to GC's within a factor of 2 (0.5-2)",
-            tuple(Link("target_following", RowMean("error_cm"), u, "gc", "within") for u in _FIXTURES),
+            tuple(Link(TF, RowMean("error_cm"), u, "gc", "within") for u in _FIXTURES),
             "\"in the four cases the robot succeeded to follow μ_t with a limited error e\" (Sec. IV-C, Table I)"),
     Finding("lqt_reaches_more", "LQT reaches the centre (within 1 cm) more often than GN",
-            (Link("center_reaching", RatioOfSums("reaches_within_1cm", "reaches"), "lqt", "gn", "greater"),),
+            (Link(CR, RatioOfSums("reaches_within_1cm", "reaches"), "lqt", "gn", "greater"),),
             "\"reaching the center of γ(ŝ) is not problematic in the LQT case, while it becomes complicated for the GN "
             "case\" (Sec. IV-B, Fig. 5b)"),
     Finding("gc_more_force", "‖F‖ with each fixture (GN, LQT, VM) below GC's", _below_gc("force_N"),
@@ -243,8 +244,8 @@ FINDINGS: tuple[Finding, ...] = (
             "requirements if compared to the GC case\" (Sec. IV-C, Fig. 6d)"),
     Finding("vm_vibration", "VM vibrates where the curve bends: the power of ẍ in the vibration band "
             "(docs/design.md §6) in the bends above the LQT's, and its bends-to-straights ratio above GC's (the hand's "
-            "own)", (Link("target_following", RowMean("vibration_bends"), "vm", "lqt", "greater"),
-                     Link("target_following", RowMean("vibration_bend_ratio"), "vm", "gc", "greater")),
+            "own)", (Link(TF, RowMean("vibration_bends"), "vm", "lqt", "greater"),
+                     Link(TF, RowMean("vibration_bend_ratio"), "vm", "gc", "greater")),
             "\"the VM algorithm in (20) showed slight vibration, especially in regions with high curvature\" "
             "(Sec. IV-C, Fig. 6e)"),
 )  # fmt: skip

@@ -21,12 +21,12 @@ import math
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 from vf_envs import VFError
 from vf_envs.control.admittance import ADMITTANCE_FORMS
-from vf_envs.envs.tasks import make_task
+from vf_envs.envs.tasks import GOALS, CenterReachingTask, TargetFollowingTask, make_task
 from vf_envs.registration import ENV_VERSION
 from vf_envs.sim.safety import SAFETY_CHOICES
 
@@ -38,15 +38,25 @@ CURVE_SETS = ("demonstrated", "exact")
 
 #: The modelling choices a sweep can vary, each with its allowed values (the default first).
 SETTINGS: dict[str, tuple[str, ...]] = {
-    "reference": ADMITTANCE_FORMS,
+    "admittance_form": ADMITTANCE_FORMS,
     "safety": SAFETY_CHOICES,
     "curves": CURVE_SETS,
     "lqt_x_prediction": ("task", "constant_velocity", "hold"),
     "sensor_noise": ("on", "encoders", "off"),
-    "reaching_goal": ("equidistant", "osculating"),
+    "reaching_goal": GOALS,
     "lqt_dt": ("0.01", "0.005", "0.002", "0.001"),
     "lqt_weights": ("paper", "x0.25", "x0.5", "x2", "x4"),
 }
+
+
+def task_has_goal(task: str) -> bool:
+    """Whether the registered ``task`` has a choice of goal (a ``goal`` field, as center reaching's).
+
+    ``reaching_goal`` sets it, and concerns no other task's runs.
+    """
+    return "goal" in {f.name for f in fields(make_task(task))}
+
+
 def _guides(updater: str) -> bool:
     """Whether ``updater`` guides the robot (a fixture); the admittance form means nothing to one that does not."""
     from vf_envs.phase.registry import get_updater_class
@@ -55,9 +65,9 @@ def _guides(updater: str) -> bool:
 
 
 #: Settings that only concern some updaters or tasks (left out of the other runs' ids).
-_APPLIES = {"reference": lambda spec: _guides(spec.updater),
+_APPLIES = {"admittance_form": lambda spec: _guides(spec.updater),
             "lqt_x_prediction": lambda spec: spec.updater == "lqt",
-            "reaching_goal": lambda spec: spec.task == "center_reaching",
+            "reaching_goal": lambda spec: task_has_goal(spec.task),
             "lqt_dt": lambda spec: spec.updater == "lqt",
             "lqt_weights": lambda spec: spec.updater == "lqt"}  # fmt: skip
 
@@ -65,7 +75,7 @@ _APPLIES = {"reference": lambda spec: _guides(spec.updater),
 MIN_DURATION, MAX_DURATION = 0.2, 3600.0
 
 #: The paper's two tasks (Sec. IV-B, IV-C), the default of every protocol.
-PAPER_TASKS = ("center_reaching", "target_following")
+PAPER_TASKS = CR, TF = (CenterReachingTask.name, TargetFollowingTask.name)
 
 #: Population seeds held out: no default was chosen on them, and nothing but the verdicts of the README and
 #: docs/design.md §7 runs them (``vf-atlas --seeds 1000,...,1019``; BENCHMARKS.md, "Held-out seeds"). The
@@ -145,7 +155,7 @@ class RunSpec:
         seed: seed of this run (env noise and operator noise).
         duration: simulated duration [s].
         operator: "scripted" (or "ppo", learned operators).
-        reference: admittance form, "static" (eq. 17 as printed; the
+        admittance_form: "static" (eq. 17 as printed; the
             default) or "relative" (M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F,
             μ̇ and μ̈ of eq. 4).
         safety: "panda" (the run ends in a safety stop where the robot
@@ -184,7 +194,7 @@ class RunSpec:
     seed: int
     duration: float
     operator: str = "scripted"
-    reference: str = SETTINGS["reference"][0]
+    admittance_form: str = SETTINGS["admittance_form"][0]
     safety: str = SETTINGS["safety"][0]
     curves: str = "demonstrated"
     lqt_x_prediction: str = "task"

@@ -7,7 +7,7 @@ keep the keys) and PNG figures.
 summary.json::
 
     {"protocol", "seed",
-     "settings": {"reference", "lqt_x_prediction": {task: value}, "sensor_noise": {"force",
+     "settings": {"admittance_form", "lqt_x_prediction": {task: value}, "sensor_noise": {"force",
                   "joint_resolution", "velocity_cutoff"}, "curves": {task: name},
                   "reaching_goal"},
      "target_following": {updater: {"error_cm", "force_N", "holding_force_N", "phase_lag_mm",
@@ -64,7 +64,7 @@ import numpy as np
 from baselines._common import package_versions
 from baselines.experiments.calibration import calibration, calibration_lines
 from baselines.experiments.findings import FINDINGS, evaluate, interval_text
-from baselines.experiments.protocol import PAPER_TASKS
+from baselines.experiments.protocol import CR, PAPER_TASKS, TF
 from baselines.experiments.runner import NEAR_EDS, NEAR_RADII_MM, REACHED, load_log, report_settings
 from vf_envs._io import atomic_write, json_safe
 from vf_envs.curves import library
@@ -161,8 +161,8 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
     are read once).
     """
     summary: dict[str, Any] = {"protocol": protocol, "seed": seed, "settings": settings or {},
-                               "target_following": {}, "center_reaching": {}}  # fmt: skip
-    tf = [r for r in rows if r["task"] == "target_following"]
+                               TF: {}, CR: {}}  # fmt: skip
+    tf = [r for r in rows if r["task"] == TF]
     for upd in _sorted_updaters(r["updater"] for r in tf):
         sel = [r for r in tf if r["updater"] == upd]
         entry = {"error_cm": _pooled(sel, "error_cm", "error_std_cm"),
@@ -173,15 +173,15 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
         entry["n_runs"] = len(sel)
         entry["n_failed"] = sum(1 for r in sel if r.get("failure"))
         entry.update(_stops(sel))
-        summary["target_following"][upd] = entry
-    cr = [r for r in rows if r["task"] == "center_reaching"]
+        summary[TF][upd] = entry
+    cr = [r for r in rows if r["task"] == CR]
     for upd in _sorted_updaters(r["updater"] for r in cr):
         sel = [r for r in cr if r["updater"] == upd]
         mod, ang, near, spread = _pooled_rates(sel, runs_dir)
         if rates is not None:
             rates[upd] = (mod, ang, near)
         reaches = sum(r["reaches"] for r in sel)
-        summary["center_reaching"][upd] = {
+        summary[CR][upd] = {
             "force_rate_abs": rate_stats(mod).as_dict(),
             "force_rate_angle": rate_stats(ang).as_dict(),
             "force_rate_abs_near_eds": rate_stats(mod[near]).as_dict(),
@@ -209,7 +209,7 @@ def summarize(rows: list[dict[str, Any]], runs_dir: Path, protocol: str, seed: i
 
 
 #: Row fields that describe a run rather than measure it.
-_BOOKKEEPING = {"run_id", "task", "updater", "operator", "reference", "curves", "lqt_x_prediction", "sensor_noise",
+_BOOKKEEPING = {"run_id", "task", "updater", "operator", "admittance_form", "curves", "lqt_x_prediction", "sensor_noise",
                 "reaching_goal", "lqt_dt", "lqt_weights", "user", "hand", "repetition", "seed", "duration", "expertise",
                 "hand_side", "failure", "safety", "safety_stop", "safety_stop_s", "simulated_s", "wall_s",
                 "mean_iterations"}  # fmt: skip
@@ -585,10 +585,10 @@ def _commit() -> str:
 def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) -> list[str]:
     """Table I analogue, center-reaching table and the checks, for one operator kind."""
     lines: list[str] = []
-    tf = summary["target_following"]
+    tf = summary[TF]
     settings = summary.get("settings") or {}
     if tf:
-        length = library.make_curve(settings["curves"]["target_following"]).length if settings.get("curves") else None
+        length = library.make_curve(settings["curves"][TF]).length if settings.get("curves") else None
         lines += [f"## Target following (Table I analogue), {kind} operators", "",
                   "| updater | runs | ‖e‖ [cm] | paper ‖e‖ | DSJ(s) eq. 21, s in m | paper DSJ(s) | DSJ(ẍ) eq. 21, x in m | "
                   "DSJ(ẍ), x in mm | paper DSJ(ẍ) | DSJ(s) jerk | DSJ(ẍ) jerk | ‖F‖ [N] | holding [N] | "
@@ -611,7 +611,7 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
                   "in 15-100 Hz while the EE is in the curve's bends (its most curved quarter; docs/design.md §6). "
                   "Phase lag: mean of s*(x) - s, the exact nearest point minus the updater's phase. Runs stopped by "
                   "the Panda's safety limits count in the statistics up to the stop." if length else "", ""]  # fmt: skip
-    cr = summary["center_reaching"]
+    cr = summary[CR]
     if cr:
         lines += [f"## Center reaching (Fig. 5d-e analogue), {kind} operators", "",
                   "| updater | runs | \\|d\\|F\\|/dt\\| median [q1, q3], p95 [N/s] | d∠F/dt median [q1, q3], p95 [rad/s] | "
@@ -671,7 +671,7 @@ def _fmt3(value: float | None) -> str:
 
 def _settings_lines(settings: dict[str, Any]) -> list[str]:
     form = {"relative": "relative to the moving reference, M(μ̂̈-μ̈) + B(μ̂̇-μ̇) + K(μ̂-μ) = F, μ̇ and μ̈ of eq. 4",
-            "static": "eq. 17 as printed, M μ̂̈ + B μ̂̇ + K(μ̂-μ) = F"}[settings["reference"]]  # fmt: skip
+            "static": "eq. 17 as printed, M μ̂̈ + B μ̂̇ + K(μ̂-μ) = F"}[settings["admittance_form"]]  # fmt: skip
     noise = settings["sensor_noise"]
     jitter = noise.get("timing_jitter", 0.0)
     noise_txt = ("off (exact x, ẋ, F)" if not (noise["force"] or noise["joint_resolution"] or jitter) else
@@ -683,7 +683,7 @@ def _settings_lines(settings: dict[str, Any]) -> list[str]:
     safety = settings.get("safety", "panda")
     safety_txt = ("the Panda's limits: a run that crosses one ends in a safety stop (vf_envs.sim.safety)"
                   if safety == "panda" else "off")  # fmt: skip
-    head = ["Settings (`--reference`, `--safety`, `--lqt-x-prediction`, `--lqt-dt`, `--lqt-weights`, `--sensor-noise`, "
+    head = ["Settings (`--admittance-form`, `--safety`, `--lqt-x-prediction`, `--lqt-dt`, `--lqt-weights`, `--sensor-noise`, "
             "`--curves`, `--reaching-goal`):", "",
             f"- admittance: {form};",
             f"- safety: {safety_txt};",
@@ -694,13 +694,13 @@ def _settings_lines(settings: dict[str, Any]) -> list[str]:
             f"- measurement noise: {noise_txt};",
             "- curves: " + ", ".join(f"{t.replace('_', ' ')} `{n}`" for t, n in settings["curves"].items())
             + " (demonstrated: recorded by kinesthetic teaching, `vf-demo`)"
-            + (f";\n- center-reaching goal: {_goal_text(settings)}." if "center_reaching" in settings["curves"] else "."),
+            + (f";\n- center-reaching goal: {_goal_text(settings)}." if CR in settings["curves"] else "."),
             ""]  # fmt: skip
 
 
 def _goal_text(settings: dict[str, Any]) -> str:
     goal = settings.get("reaching_goal", "equidistant")
-    name = settings["curves"]["center_reaching"]
+    name = settings["curves"][CR]
     curve = library.make_curve(name)
     point = CenterReachingTask(goal=goal).target(curve, 0.0)
     what = ("the equidistant point (the centre of the thinnest annulus holding the arc)" if goal == "equidistant"
@@ -712,9 +712,9 @@ def _side_by_side(summaries: dict[str, dict[str, Any]]) -> list[str]:
     kinds = list(summaries)
     head = "| updater | " + " | ".join(f"{m} ({k})" for m in ("‖e‖ [cm]", "DSJ(s)", "DSJ(ẍ)") for k in kinds) + " |"
     lines = ["## Operator kinds side by side (target following)", "", head, "|---|" + "---|" * (3 * len(kinds))]
-    updaters = _sorted_updaters(u for s in summaries.values() for u in s["target_following"])
+    updaters = _sorted_updaters(u for s in summaries.values() for u in s[TF])
     for upd in updaters:
-        cells = [_fmt(summaries[k]["target_following"].get(upd, {}).get(m), ".2f" if m == "error_cm" else ".3g")
+        cells = [_fmt(summaries[k][TF].get(upd, {}).get(m), ".2f" if m == "error_cm" else ".3g")
                  for m in ("error_cm", "dsj_s", "dsj_x") for k in kinds]  # fmt: skip
         lines.append(f"| {upd.upper()} | " + " | ".join(cells) + " |")
     return lines + [""]
@@ -743,7 +743,7 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
     summaries = {k: summarize(by_kind[k], runs_dir, protocol, seed, rates[k], settings) for k in kinds}
     summary = dict(summaries[kinds[0]])
     summary["operator"] = kinds[0]
-    summary["operators"] = {k: {key: s[key] for key in ("target_following", "center_reaching", "tasks", "findings")}
+    summary["operators"] = {k: {key: s[key] for key in (TF, CR, "tasks", "findings")}
                             for k, s in summaries.items()}  # fmt: skip
     if len(kinds) > 1:
         summary["calibration"] = calibration(summary["operators"])
@@ -757,14 +757,14 @@ def write_report(rows: list[dict[str, Any]], out: Path, *, protocol: str, seed: 
     if figures:
         for k in kinds:
             suffix = "" if k == kinds[0] else f"_{k}"
-            cr_rows = [r for r in by_kind[k] if r["task"] == "center_reaching"]
-            tf_rows = [r for r in by_kind[k] if r["task"] == "target_following"]
+            cr_rows = [r for r in by_kind[k] if r["task"] == CR]
+            tf_rows = [r for r in by_kind[k] if r["task"] == TF]
             if cr_rows:
                 figure_names.append((f"Fig. 5 analogue ({k})", f"fig5_center_reaching{suffix}.png"))
-                _savefig(_figure5(cr_rows, runs_dir, rates[k], settings["curves"]["center_reaching"]), out / figure_names[-1][1])
+                _savefig(_figure5(cr_rows, runs_dir, rates[k], settings["curves"][CR]), out / figure_names[-1][1])
             if tf_rows:
                 figure_names.append((f"Fig. 6 analogue ({k})", f"fig6_target_following{suffix}.png"))
-                _savefig(_figure6(tf_rows, runs_dir, settings["curves"]["target_following"]), out / figure_names[-1][1])
+                _savefig(_figure6(tf_rows, runs_dir, settings["curves"][TF]), out / figure_names[-1][1])
     seeds_txt = (f"{len(seeds)} seeds ({min(seeds)}-{max(seeds)}) pooled" if seeds and len(seeds) > 1
                  else f"seed {seeds[0] if seeds else seed}")  # fmt: skip
     lines = [f"# Phase-updater comparison — protocol `{protocol}`, {seeds_txt}", ""]

@@ -38,7 +38,7 @@ import numpy as np
 import vf_envs  # noqa: F401  (registers the env ids)
 from baselines import _reaper
 from baselines._common import deliver_ctrl_c_from_callbacks, die_with_parent
-from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, SETTINGS, RunSpec
+from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, SETTINGS, RunSpec, task_has_goal
 from baselines.profiles import sample_population
 from baselines.scripted import make_scripted_operator
 from vf_envs import VFError
@@ -102,7 +102,7 @@ def report_settings(settings: dict[str, str], tasks: Sequence[str] = PAPER_TASKS
     noise = settings.get("sensor_noise", "on")
     task_xp = {t: make_updater("lqt", **make_task(t).updater_options("lqt")).config.x_prediction for t in tasks}
     return {
-        "reference": settings.get("reference", SETTINGS["reference"][0]),
+        "admittance_form": settings.get("admittance_form", SETTINGS["admittance_form"][0]),
         "safety": settings.get("safety", SETTINGS["safety"][0]),
         "lqt_x_prediction": {task: (task_xp[task] if xp == "task" else xp) for task in tasks},
         "sensor_noise": sensor_model(noise).as_dict(),
@@ -115,7 +115,7 @@ def report_settings(settings: dict[str, str], tasks: Sequence[str] = PAPER_TASKS
 
 def lqt_kwargs(spec: RunSpec, task: Any) -> dict[str, Any]:
     """The LQT's options for a run: the task's, changed by the run's ``lqt_*`` settings (:class:`RunSpec`)."""
-    from vf_envs.phase.lqt import PRESETS, LQTConfig
+    from vf_envs.phase.lqt import LQTConfig
 
     options: dict[str, Any] = {}
     if spec.lqt_x_prediction != "task":
@@ -126,9 +126,10 @@ def lqt_kwargs(spec: RunSpec, task: Any) -> dict[str, Any]:
         options.update(dt=dt, horizon=int(round(base.horizon * base.dt / dt)))
     if spec.lqt_weights != "paper":
         factor = float(spec.lqt_weights[1:])
-        preset = PRESETS[task.lqt_options.get("preset", "target_following")]
+        base = LQTConfig(**task.updater_options("lqt"))  # the task's weights, whichever way it gives them
         for name in ("position_weight", "velocity_weight", "acceleration_weight"):
-            options[name] = float(preset[name]) * factor
+            value = getattr(base, name)
+            options[name] = tuple(float(v) * factor for v in value) if isinstance(value, tuple) else float(value) * factor
     return {**task.updater_options("lqt"), **options} if options else {}
 
 
@@ -147,11 +148,11 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     t0 = time.perf_counter()
     task = make_task(spec.task)
     updater_kwargs = lqt_kwargs(spec, task) if spec.updater == "lqt" else {}
-    if "goal" in {f.name for f in dataclasses.fields(task)}:  # center reaching's choice of goal
+    if task_has_goal(spec.task):  # center reaching's choice of goal
         task = dataclasses.replace(task, goal=spec.reaching_goal)
     env = gym.make(env_id(spec.task), task=task, updater=spec.updater, updater_kwargs=updater_kwargs or None,
                    operator_profile=profile.arm, record=True, sensor_noise=sensor_model(spec.sensor_noise),
-                   reference=spec.reference, safety=spec.safety, curve=task_curve(spec.task, spec.curves),
+                   admittance_form=spec.admittance_form, safety=spec.safety, curve=task_curve(spec.task, spec.curves),
                    max_episode_steps=10**9)  # fmt: skip
     try:
         operator = _make_operator(spec, env, profile)
@@ -173,7 +174,7 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
         env.close()
     row = {
         "run_id": spec.run_id,
-        **{k: getattr(spec, k) for k in ("task", "updater", "operator", "reference", "safety", "curves", "lqt_x_prediction",
+        **{k: getattr(spec, k) for k in ("task", "updater", "operator", "admittance_form", "safety", "curves", "lqt_x_prediction",
                                          "sensor_noise", "reaching_goal", "lqt_dt", "lqt_weights", "user", "hand",
                                          "repetition", "seed", "duration", "policy", "policy_digest")},  # fmt: skip
         "expertise": user.expertise,
@@ -271,6 +272,8 @@ def check_run(row_path: Path) -> tuple[dict[str, Any] | None, str]:
         shape = (n,) if k in ("time", "s", "sdot", "sddot") else (n, 3)
         if n < 1 or v.shape != shape:
             return None, f"its log's {k} has shape {v.shape}, not {shape}"
+    if "reference" in row and "admittance_form" not in row:  # a row written before the setting was renamed
+        row = {("admittance_form" if k == "reference" else k): v for k, v in row.items()}
     return row, ""
 
 

@@ -15,14 +15,14 @@ from vf_envs import VFError
 
 
 def test_an_axis_is_parsed_and_checked():
-    assert parse_axis("reference=relative,static") == ("reference", ("relative", "static"))
+    assert parse_axis("admittance_form=relative,static") == ("admittance_form", ("relative", "static"))
     assert parse_axis(" lqt_dt = 0.01 , 0.001 ") == ("lqt_dt", ("0.01", "0.001"))
-    assert set(AXES) >= {"reference", "lqt_x_prediction", "lqt_dt", "curve", "sensor_noise", "operator", "lqt_weights"}
+    assert set(AXES) >= {"admittance_form", "lqt_x_prediction", "lqt_dt", "curve", "sensor_noise", "operator", "lqt_weights"}
 
 
-@pytest.mark.parametrize("text, match", [("reference", "name=value1"), ("bogus=1", "unknown axis 'bogus'; axes: "),
-                                         ("reference=relative,foo", "unknown value.*'foo'.*allowed: static, relative"),
-                                         ("reference=", "at least one value"),
+@pytest.mark.parametrize("text, match", [("admittance_form", "name=value1"), ("bogus=1", "unknown axis 'bogus'; axes: "),
+                                         ("admittance_form=relative,foo", "unknown value.*'foo'.*allowed: static, relative"),
+                                         ("admittance_form=", "at least one value"),
                                          ("curve=exact,exact", "repeats")])  # fmt: skip
 def test_bad_axes_name_what_is_allowed(text, match):
     with pytest.raises(VFError, match=match):
@@ -31,8 +31,8 @@ def test_bad_axes_name_what_is_allowed(text, match):
 
 def test_a_grid_file(tmp_path):
     good = tmp_path / "grid.json"
-    good.write_text(json.dumps({"axes": {"reference": ["static"], "sensor_noise": ["on", "off"]}}))
-    assert load_grid(good) == {"reference": ("static",), "sensor_noise": ("on", "off")}
+    good.write_text(json.dumps({"axes": {"admittance_form": ["static"], "sensor_noise": ["on", "off"]}}))
+    assert load_grid(good) == {"admittance_form": ("static",), "sensor_noise": ("on", "off")}
     for text, match in (("{", "not valid JSON"), ("[1]", "must map axis names"), ('{"x": ["1"]}', "unknown axis")):
         bad = tmp_path / "bad.json"
         bad.write_text(text)
@@ -113,13 +113,13 @@ def test_same_seed_same_interval():
 # ------------------------------------------------------------------ plan
 def test_cells_have_their_own_runs_and_share_the_same_simulation_once():
     protocol = PROTOCOLS["quick"].override(1, 1.0)
-    cells, by_cell, specs = plan({"reference": ("relative", "static"), "lqt_dt": ("0.01", "0.001")}, protocol, [0, 1])
-    assert [c.id for c in cells] == ["reference=relative,lqt_dt=0.01", "reference=relative,lqt_dt=0.001",
-                                     "reference=static,lqt_dt=0.01", "reference=static,lqt_dt=0.001"]  # fmt: skip
+    cells, by_cell, specs = plan({"admittance_form": ("relative", "static"), "lqt_dt": ("0.01", "0.001")}, protocol, [0, 1])
+    assert [c.id for c in cells] == ["admittance_form=relative,lqt_dt=0.01", "admittance_form=relative,lqt_dt=0.001",
+                                     "admittance_form=static,lqt_dt=0.01", "admittance_form=static,lqt_dt=0.001"]  # fmt: skip
     per_cell = {cid: {s.run_id for s in v} for cid, v in by_cell.items()}
-    a, b = per_cell["reference=relative,lqt_dt=0.01"], per_cell["reference=static,lqt_dt=0.01"]
+    a, b = per_cell["admittance_form=relative,lqt_dt=0.01"], per_cell["admittance_form=static,lqt_dt=0.01"]
     assert a & b == {r for r in a if "-gc-" in r}  # the admittance form changes every run with a fixture
-    c = per_cell["reference=relative,lqt_dt=0.001"]
+    c = per_cell["admittance_form=relative,lqt_dt=0.001"]
     assert {r for r in a & c} == {r for r in a if "-lqt-" not in r}  # an LQT setting leaves the other runs alike
     assert len(specs) == len(set().union(*per_cell.values()))
     assert {s.seed // 100_000 for s in specs} == {0, 1}
@@ -128,12 +128,12 @@ def test_cells_have_their_own_runs_and_share_the_same_simulation_once():
 # ----------------------------------------------------------------- sweep
 def test_a_two_cell_sweep_writes_the_atlas(tmp_path):
     out = tmp_path / "atlas"
-    code = atlas.main(["--axis", "reference=relative,static", "--seeds", "0", "--users", "2", "--duration", "1",
+    code = atlas.main(["--axis", "admittance_form=relative,static", "--seeds", "0", "--users", "2", "--duration", "1",
                        "--tasks", "target_following", "--updaters", "lqt,vm,gc", "--out", str(out), "--workers", "1",
                        "--no-progress", "--reports"])  # fmt: skip
     assert code == 0
     data = json.loads((out / "atlas.json").read_text())
-    assert [c["id"] for c in data["cells"]] == ["reference=relative", "reference=static"]
+    assert [c["id"] for c in data["cells"]] == ["admittance_form=relative", "admittance_form=static"]
     assert all(c["n_runs"] == 6 for c in data["cells"])  # 3 updaters x 2 users
     for cell in data["cells"]:
         assert set(cell["findings"]) == {f.name for f in FINDINGS}
@@ -143,9 +143,9 @@ def test_a_two_cell_sweep_writes_the_atlas(tmp_path):
         assert error["holds"] is None and error["effect"] is None and error["weakest_link"] == "GN/GC error_cm"
         stops = cell["safety_stops"]["target_following"]
         assert set(stops) == {"lqt", "vm", "gc"} and all(e["n_runs"] == 2 for e in stops.values())
-    assert (out / "atlas.png").stat().st_size > 1000 and "| reference=static |" in (out / "atlas.md").read_text()
+    assert (out / "atlas.png").stat().st_size > 1000 and "| admittance_form=static |" in (out / "atlas.md").read_text()
     assert "Safety stops" in (out / "atlas.md").read_text()
-    for name in ("reference-relative", "reference-static"):  # each cell's report, pooled over its seeds
+    for name in ("admittance_form-relative", "admittance_form-static"):  # each cell's report, pooled over its seeds
         pooled = out / "reports" / name
         summary = json.loads((pooled / "summary.json").read_text())
         assert summary["seeds"] == [0] and set(summary["target_following"]) == {"lqt", "vm", "gc"}
@@ -156,9 +156,9 @@ def test_a_two_cell_sweep_writes_the_atlas(tmp_path):
 
 
 def test_the_cli_reports_bad_input_in_one_line(capsys):
-    assert atlas.main(["--axis", "reference=foo"]) == 2
+    assert atlas.main(["--axis", "admittance_form=foo"]) == 2
     assert atlas.main(["--seeds", "a,b"]) == 2
-    assert atlas.main(["--axis", "reference=static", "--axis", "reference=relative"]) == 2
+    assert atlas.main(["--axis", "admittance_form=static", "--axis", "admittance_form=relative"]) == 2
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(err) == 3 and all(line.startswith("vf-atlas: error:") for line in err)
 
@@ -170,7 +170,16 @@ def test_a_side_that_never_reaches_is_decided_and_said_to_be_infinite():
     rows += [{"task": "center_reaching", "updater": "gn", "reaches_within_1cm": 0, "reaches": 1} for _ in range(3)]
     r = evaluate(finding, rows, ".")
     assert r["holds"] is True and r["effect"] is None
-    cell = {"id": "reference=relative", "n_runs": 6, "n_failed": 3, "findings": {finding.name: r}}
+    cell = {"id": "admittance_form=relative", "n_runs": 6, "n_failed": 3, "findings": {finding.name: r}}
     text = atlas._markdown({"protocol": {"name": "paper"}, "seeds": [0], "backend": "local", "cells": [cell],
                             "findings": [{"name": finding.name, "claim": finding.claim}]})  # fmt: skip
     assert "holds, not finite" in text and "n/a" not in text
+
+
+def test_reference_is_the_former_name_of_the_admittance_form_axis(tmp_path):
+    with pytest.warns(FutureWarning, match="axis reference is now called admittance_form"):
+        assert parse_axis("reference=relative") == ("admittance_form", ("relative",))
+    grid = tmp_path / "grid.json"
+    grid.write_text(json.dumps({"reference": ["static"], "admittance_form": ["relative"]}))
+    with pytest.warns(FutureWarning), pytest.raises(VFError, match="axis admittance_form is given twice"):
+        load_grid(grid)

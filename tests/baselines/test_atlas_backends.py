@@ -16,7 +16,7 @@ pytest.importorskip("ray")
 pytestmark = pytest.mark.slow
 
 #: Two cells x one run each: GN following the target for 2 s, relative and static admittance.
-ARGS = ["--axis", "reference=relative,static", "--seeds", "0", "--users", "1", "--duration", "2", "--tasks",
+ARGS = ["--axis", "admittance_form=relative,static", "--seeds", "0", "--users", "1", "--duration", "2", "--tasks",
         "target_following", "--updaters", "gn", "--workers", "2", "--no-progress", "--no-figures"]  # fmt: skip
 
 
@@ -46,7 +46,7 @@ def test_local_and_ray_give_identical_runs_and_verdicts(tmp_path):
 
 def test_a_killed_atlas_resumes_on_the_other_backend_without_redoing_runs(tmp_path):
     out = tmp_path / "atlas"
-    args = ["--axis", "reference=relative,static", "--seeds", "0,1", "--users", "2", "--duration", "3", "--tasks",
+    args = ["--axis", "admittance_form=relative,static", "--seeds", "0,1", "--users", "2", "--duration", "3", "--tasks",
             "target_following", "--updaters", "gn,gc", "--workers", "1", "--no-progress", "--no-figures"]  # fmt: skip
     cmd = [sys.executable, "-m", "baselines.experiments.atlas", *args, "--out", str(out)]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

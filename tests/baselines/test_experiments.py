@@ -103,7 +103,7 @@ def test_vf_report_on_a_tiny_override_writes_every_file(tmp_path):
         _strict(row_file.read_text())
     assert summary["protocol"] == "quick" and summary["seed"] == 0
     assert summary["settings"] == {
-        "reference": "static",
+        "admittance_form": "static",
         "safety": "panda",
         "lqt_x_prediction": {"target_following": "hold", "center_reaching": "hold"},
         "sensor_noise": {"force": 0.05, "joint_resolution": 2 * np.pi / 2**19, "velocity_cutoff": 100.0,
@@ -165,7 +165,7 @@ def test_run_spec_ids_are_unique_and_safe():
 
 def test_run_ids_name_every_setting_that_is_not_the_default():
     base = dict(task="target_following", user=0, hand="dominant", repetition=0, seed=1, duration=50.0)
-    lqt = RunSpec(updater="lqt", reference="relative", safety="off", lqt_x_prediction="hold", sensor_noise="off",
+    lqt = RunSpec(updater="lqt", admittance_form="relative", safety="off", lqt_x_prediction="hold", sensor_noise="off",
                   curves="exact", **base)  # fmt: skip
     assert lqt.run_id.endswith("-50s-v1-relative-off-exact-hold-off")
     # The x prediction is the LQT's only: a GN run with it shares the default run's id (and its result).
@@ -173,20 +173,20 @@ def test_run_ids_name_every_setting_that_is_not_the_default():
     assert gn.run_id == RunSpec(updater="gn", **base).run_id
     assert gn.canonical() == RunSpec(updater="gn", **base)  # and its row records the defaults, as its id does
     # Without a fixture the admittance form is no setting: GC's run is one run in both forms.
-    assert RunSpec(updater="gc", reference="relative", **base).run_id == RunSpec(updater="gc", **base).run_id
+    assert RunSpec(updater="gc", admittance_form="relative", **base).run_id == RunSpec(updater="gc", **base).run_id
     assert lqt.canonical() is lqt
-    with pytest.raises(ValueError, match="reference must be one of static, relative"):
-        RunSpec(updater="gn", reference="moving", **base)
+    with pytest.raises(ValueError, match="admittance_form must be one of static, relative"):
+        RunSpec(updater="gn", admittance_form="moving", **base)
 
 
 def test_report_settings_name_each_choice():
     from baselines.experiments.runner import report_settings
 
-    off = report_settings({"sensor_noise": "off", "lqt_x_prediction": "hold", "reference": "static", "curves": "exact"})
+    off = report_settings({"sensor_noise": "off", "lqt_x_prediction": "hold", "admittance_form": "static", "curves": "exact"})
     assert off["sensor_noise"] == {"force": 0.0, "joint_resolution": 0.0, "velocity_cutoff": 100.0, "timing_jitter": 0.0}
     assert off["lqt_x_prediction"] == {"target_following": "hold", "center_reaching": "hold"}
     assert off["curves"] == {"target_following": "monitor_path", "center_reaching": "arc"}
-    assert off["reference"] == "static"
+    assert off["admittance_form"] == "static"
 
 
 def test_warm_up_runs_each_combination_once_unless_the_first_finds_the_cache_warm(monkeypatch):
@@ -248,3 +248,65 @@ def test_an_entry_in_the_way_is_named(tmp_path):
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and f"cannot write to {str(out / 'results.csv')!r}" in lines[0], proc.stderr
+
+
+def test_a_run_recorded_before_the_admittance_form_was_renamed_still_loads(tmp_path):
+    from baselines.experiments import runner
+
+    spec = _tiny_specs()[0]
+    run_sweep([spec], tmp_path, 0, workers=1, progress=False)
+    path = tmp_path / "runs" / f"{spec.run_id}.json"
+    row = json.loads(path.read_text())
+    old = {("reference" if k == "admittance_form" else k): v for k, v in row.items()}  # the row as written then
+    old["checksum"] = runner._checksum((tmp_path / "runs" / f"{spec.run_id}.npz").read_bytes(), old)
+    path.write_text(json.dumps(old))
+    (loaded,) = load_results(tmp_path)
+    assert loaded["admittance_form"] == row["admittance_form"] == "static" and "reference" not in loaded
+    calls = []
+    run_sweep([spec], tmp_path, 0, workers=1, progress=False, on_done=calls.append)
+    assert calls == []  # still done: reused, not rerun
+
+
+def test_reference_is_the_former_name_of_admittance_form_on_the_command_line(capsys):
+    from baselines.experiments.cli import _parser
+
+    assert _parser().parse_args(["--admittance-form", "relative"]).admittance_form == "relative"
+    assert _parser().parse_args([]).admittance_form == "static"
+    assert capsys.readouterr().err == ""
+    assert _parser().parse_args(["--reference", "relative"]).admittance_form == "relative"
+    assert "--reference is now called --admittance-form" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        _parser().parse_args(["--reference", "moving"])
+
+
+def test_lqt_settings_scale_the_tasks_own_weights_and_keep_the_window_span():
+    from baselines.experiments.runner import lqt_kwargs
+    from vf_envs.envs.tasks import make_task
+    from vf_envs.phase.lqt import LQTConfig
+
+    base = {"user": 0, "hand": "dominant", "repetition": 0, "seed": 0, "duration": 1.0}
+    for name in ("center_reaching", "target_following"):
+        task = make_task(name)
+        paper = LQTConfig(**task.updater_options("lqt"))
+        assert lqt_kwargs(RunSpec(name, "lqt", **base), task) == {}  # the task's own, untouched
+        x4 = LQTConfig(**lqt_kwargs(RunSpec(name, "lqt", lqt_weights="x4", **base), task))
+        assert x4.position_weight == tuple(4.0 * w for w in paper.position_weight)
+        assert x4.velocity_weight == tuple(4.0 * w for w in paper.velocity_weight)
+        assert x4.acceleration_weight == 4.0 * paper.acceleration_weight
+        assert x4.control_weight == paper.control_weight and x4.horizon == paper.horizon
+        fine = LQTConfig(**lqt_kwargs(RunSpec(name, "lqt", lqt_dt="0.001", **base), task))
+        assert fine.dt == 0.001 and fine.horizon * fine.dt == pytest.approx(paper.horizon * paper.dt)
+        assert fine.position_weight == paper.position_weight
+    # center reaching and target following differ in their weights (Sec. IV-B, IV-C): each run gets its task's
+    cr, tf = (LQTConfig(**make_task(t).updater_options("lqt")) for t in ("center_reaching", "target_following"))
+    assert cr.position_weight != tf.position_weight
+
+
+def test_reaching_goal_concerns_the_tasks_with_a_goal():
+    from baselines.experiments.protocol import task_has_goal
+
+    assert task_has_goal("center_reaching") and not task_has_goal("target_following")
+    base = {"user": 0, "hand": "dominant", "repetition": 0, "seed": 0, "duration": 1.0}
+    assert "osculating" in RunSpec("center_reaching", "gn", reaching_goal="osculating", **base).run_id
+    tf = RunSpec("target_following", "gn", reaching_goal="osculating", **base)
+    assert "osculating" not in tf.run_id and tf.canonical().reaching_goal == "equidistant"

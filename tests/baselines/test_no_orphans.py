@@ -55,7 +55,7 @@ def test_kill_9_of_vf_train_leaves_no_subprocess_env_alive_after_5_s(tmp_path):
 def test_kill_9_of_vf_atlas_on_a_local_ray_instance_leaves_nothing_alive_after_5_s(tmp_path):
     """Ray's own node agents would linger up to 60 s (a report to the dead GCS); baselines._reaper kills them."""
     pytest.importorskip("ray")
-    _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.experiments.atlas", "--axis", "reference=relative,static",
+    _kill_9_leaves_no_worker([sys.executable, "-m", "baselines.experiments.atlas", "--axis", "admittance_form=relative,static",
                               "--seeds", "0", "--users", "2", "--duration", "20", "--backend", "ray", "--workers", "2",
                               "--out", str(tmp_path / "out"), "--no-progress", "--no-figures"],
                              workers=0, helpers=8)  # the driver, GCS, raylet, agents, two workers, the watchdog  # fmt: skip

@@ -36,7 +36,7 @@ def second_order_step_rates(t, force, m=1.5, b=15.0, k=200.0):
 @pytest.mark.parametrize("dt", [0.001, 0.01, 0.05])
 def test_discrete_admittance_is_exact_for_a_step(dt, form):
     """Position, velocity and acceleration of a force step, reference still: both forms are eq. 17."""
-    adm = Admittance(dt=dt, reference=form)
+    adm = Admittance(dt=dt, admittance_form=form)
     adm.reset(np.zeros(3))
     force = np.array([10.0, -4.0, 0.0])
     n = int(round(2.0 / dt))
@@ -53,7 +53,7 @@ def test_discrete_admittance_is_exact_for_a_step(dt, form):
 @pytest.mark.parametrize("dt", [0.001, 0.01])
 def test_relative_form_is_eq_17_on_the_deviation_from_an_accelerating_reference(dt):
     """μ = ½ a t² with μ̇, μ̈ given: μ̂ - μ, μ̂̇ - μ̇ and μ̂̈ - μ̈ are the step response of eq. 17 exactly."""
-    adm = Admittance(dt=dt, reference="relative")
+    adm = Admittance(dt=dt, admittance_form="relative")
     a = np.array([0.3, -0.2, 0.1])
     force = np.array([6.0, 2.0, -3.0])
     adm.reset(np.zeros(3), reference=np.zeros(3), reference_velocity=np.zeros(3))
@@ -69,7 +69,7 @@ def test_relative_form_is_eq_17_on_the_deviation_from_an_accelerating_reference(
 
 def test_static_form_ignores_the_reference_rates():
     """Eq. 17 as printed: μ̇ and μ̈ do not enter; the same steps with and without them."""
-    a, b = Admittance(dt=0.001, reference="static"), Admittance(dt=0.001, reference="static")
+    a, b = Admittance(dt=0.001, admittance_form="static"), Admittance(dt=0.001, admittance_form="static")
     for adm in (a, b):
         adm.reset(np.zeros(3))
     for k in range(1, 200):
@@ -81,12 +81,29 @@ def test_static_form_ignores_the_reference_rates():
 
 def test_moving_is_the_former_name_of_the_relative_form():
     with pytest.warns(DeprecationWarning, match="now called 'relative'"):
-        assert AdmittanceConfig(reference="moving").reference == "relative"
-    assert AdmittanceConfig().reference == "static"  # eq. 17 as printed, the default since the envs' v1
+        assert AdmittanceConfig(admittance_form="moving").admittance_form == "relative"
+    assert AdmittanceConfig().admittance_form == "static"  # eq. 17 as printed, the default since the envs' v1
+
+
+def test_reference_is_the_former_name_of_admittance_form():
+    with pytest.warns(DeprecationWarning, match="reference= is now called admittance_form="):
+        config = AdmittanceConfig(reference="relative")
+    assert config.admittance_form == "relative" and config == AdmittanceConfig(admittance_form="relative")
+    with pytest.warns(DeprecationWarning, match="now called admittance_form"):
+        assert config.reference == "relative"
+    with pytest.warns(DeprecationWarning, match=r"overrides admittance_form='relative'"):
+        assert AdmittanceConfig(admittance_form="relative", reference="static").admittance_form == "static"
+    # dataclasses.replace goes through the new name: no warning
+    import dataclasses
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert dataclasses.replace(config, mass=2.0).admittance_form == "relative"
 
 
 def test_relative_form_follows_a_moving_reference_without_force():
-    adm = Admittance(dt=0.001, reference="relative")
+    adm = Admittance(dt=0.001, admittance_form="relative")
     v = np.array([0.1, 0.0, 0.0])
     adm.reset(np.zeros(3), v, reference=np.zeros(3), reference_velocity=v)
     for k in range(1, 1001):
@@ -95,7 +112,7 @@ def test_relative_form_follows_a_moving_reference_without_force():
     assert np.allclose(pos, mu, atol=1e-12) and np.allclose(vel, [0.1, 0, 0], atol=1e-12)
     # The static form lags a moving reference by b v / k (up to the half step of
     # the reference held over each step).
-    adm = Admittance(dt=0.001, reference="static")
+    adm = Admittance(dt=0.001, admittance_form="static")
     adm.reset(np.zeros(3))
     for k in range(1, 3001):
         pos, _, _ = adm.step(np.zeros(3), np.array([0.1 * k * 0.001, 0, 0]))
@@ -104,7 +121,7 @@ def test_relative_form_follows_a_moving_reference_without_force():
 
 def test_relative_form_keeps_a_deviation_present_at_reset():
     """Off the reference at reset, with a still reference, both forms are the same dynamics."""
-    static, moving = Admittance(dt=0.001, reference="static"), Admittance(dt=0.001, reference="relative")
+    static, moving = Admittance(dt=0.001, admittance_form="static"), Admittance(dt=0.001, admittance_form="relative")
     for adm in (static, moving):
         adm.reset(np.array([0.01, 0.0, 0.0]), reference=np.zeros(3))
     for _ in range(50):
@@ -115,7 +132,7 @@ def test_relative_form_keeps_a_deviation_present_at_reset():
 
 
 @pytest.mark.parametrize("bad", [{"mass": 0.0}, {"mass": -1.0}, {"damping": -1.0}, {"stiffness": (1, 2)},
-                                 {"reference": "sliding"}])  # fmt: skip
+                                 {"admittance_form": "sliding"}])  # fmt: skip
 def test_admittance_bad_config(bad):
     with pytest.raises(VFError):
         AdmittanceConfig(**bad)

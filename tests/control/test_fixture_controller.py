@@ -29,7 +29,7 @@ class NumpyFixture:
     def __init__(self, curve, config, gains, home, limits, rotation):
         self.curve, self.config, self.gains = curve, config, gains
         self.home, self.limits, self.rotation = home, limits, rotation
-        self.relative = config.reference == "relative"
+        self.relative = config.admittance_form == "relative"
         self.alpha = 1.0 - math.exp(-2.0 * math.pi * CUTOFF * DT)
 
     def reset(self, x0, s0):
@@ -98,7 +98,7 @@ def test_compiled_tick_matches_the_numpy_equations(scene, form):
     curve, sim, q0, rotation = scene
     rng = np.random.default_rng(7)
     home = np.array(panda_data().home)
-    config = AdmittanceConfig(reference=form, mass=(1.5, 2.0, 1.2), damping=(15.0, 9.0, 20.0),
+    config = AdmittanceConfig(admittance_form=form, mass=(1.5, 2.0, 1.2), damping=(15.0, 9.0, 20.0),
                               stiffness=(200.0, 150.0, 260.0))  # fmt: skip
     gains = CartesianGains()
     ctrl = FixtureController(curve, admittance=config, gains=gains, dt=DT, reference_cutoff=CUTOFF,

@@ -23,9 +23,9 @@ def line():
     return Curve.from_points(np.array([[0.55, -0.2, 0.4], [0.55, 0.2, 0.4]]), 0.005, tolerance=1e-6)
 
 
-def _env(line, updater, reference, **kwargs):
+def _env(line, updater, form, **kwargs):
     env = gym.make("vf_envs/TargetFollowing-v1", updater=updater, curve=line, action_mode="force", sensor_noise=False,
-                   reference=reference, max_force=MAX_FORCE, safety="off", **kwargs)  # the physics, not its stops  # fmt: skip
+                   admittance_form=form, max_force=MAX_FORCE, safety="off", **kwargs)  # the physics, not its stops  # fmt: skip
     env.reset(seed=0)
     return env
 
@@ -38,11 +38,11 @@ def _push(env, force, steps):
     return obs
 
 
-@pytest.mark.parametrize("reference", ["static", "relative"])
+@pytest.mark.parametrize("form", ["static", "relative"])
 @pytest.mark.parametrize("updater", GUIDING)
-def test_without_a_hand_force_the_ee_settles_back_onto_the_curve(line, updater, reference):
+def test_without_a_hand_force_the_ee_settles_back_onto_the_curve(line, updater, form):
     """A 5 N push off the curve for 0.4 s, then nothing: after 2 s the EE is within 1 mm of μ(s)."""
-    env = _env(line, updater, reference)
+    env = _env(line, updater, form)
     _push(env, [5.0, 0.0, 0.0], 20)  # along +x, the normal of the curve
     u = env.unwrapped
     assert np.linalg.norm(u.sim.ee_position() - u.curve.position(u._phase.s)) > 0.01  # it was pushed off
@@ -130,8 +130,8 @@ def _hold_at_radius(env, centre, radius_ratio, arc_radius, steps=150):
 
 
 @pytest.mark.parametrize("ratio", [0.5, 1.3])
-@pytest.mark.parametrize("reference", ["static", "relative"])
-def test_relative_form_is_not_passive_on_the_concave_side_of_a_bend(bend, reference, ratio):
+@pytest.mark.parametrize("form", ["static", "relative"])
+def test_relative_form_is_not_passive_on_the_concave_side_of_a_bend(bend, form, ratio):
     """GN on a 15 cm arc, the EE held at r = R/2 (or 1.3 R): its foot point moves R/r times as fast as the EE.
 
     R/r is eq. 10's 1/(|μ'|² - (x - μ)ᵀμ'') on a circle: the paper's warning (Sec. II-C) that near the EDS the
@@ -142,9 +142,9 @@ def test_relative_form_is_not_passive_on_the_concave_side_of_a_bend(bend, refere
     (measured: 0.56-0.74 m/s after 2-3 s); eq. 17 as printed damps it within a second, and so does the
     relative form on the convex side (1 - R/r > 0). docs/design.md §7.
     """
-    env = _env(bend, "gn", reference)
+    env = _env(bend, "gn", form)
     speeds = _hold_at_radius(env, np.array([0.55, 0.0, 0.25]), ratio, 0.15)
-    if reference == "static" or ratio > 1.0:
+    if form == "static" or ratio > 1.0:
         assert speeds.max() < 0.01
     else:
         assert speeds.mean() > 0.1

@@ -107,7 +107,7 @@ def test_the_compiled_loop_is_the_object_path(updater, form, action_mode, noise)
     Every updater (compiled kernel, handed to Python, or no phase) in both admittance forms, both action modes,
     with the measurement model and without; three agent steps (60 physics ticks, three LQT solves at 10 ms).
     """
-    kwargs = {"updater": updater, "reference": form, "action_mode": action_mode, "sensor_noise": noise}
+    kwargs = {"updater": updater, "admittance_form": form, "action_mode": action_mode, "sensor_noise": noise}
     compiled = gym.make("vf_envs/CenterReaching-v1", record=True, **kwargs)
     objects = gym.make("vf_envs/CenterReaching-v1", **kwargs)
     compiled.reset(seed=3)

@@ -10,6 +10,7 @@ import vf_envs  # noqa: F401
 from baselines.profiles import sample_population
 from baselines.scripted import make_scripted_operator
 from vf_envs import VFError
+from vf_envs.control.admittance import AdmittanceConfig
 from vf_envs.registration import ENV_IDS, LEGACY_ENV_IDS, V0_DEFAULTS
 from vf_envs.sim.safety import LIMITS, SafetyLimits, check_limits, safety_limits, stop_from
 
@@ -130,7 +131,7 @@ def _gn_center_reaching(seconds, **kwargs):
 
 def test_gn_under_the_relative_form_ends_in_a_joint_velocity_stop_and_under_eq_17_it_does_not():
     """docs/design.md §7.2: inside the arc GN's phase runs away under the relative form; a Panda would stop."""
-    info, rec = _gn_center_reaching(5.0, reference="relative")
+    info, rec = _gn_center_reaching(5.0, admittance_form="relative")
     stop = info["safety_stop"]
     assert stop["limit"] == "joint_velocity" and stop["joint"] in range(1, 8)
     assert abs(stop["value"]) > stop["threshold"] == SafetyLimits.panda().joint_velocity[stop["joint"] - 1]
@@ -142,9 +143,9 @@ def test_gn_under_the_relative_form_ends_in_a_joint_velocity_stop_and_under_eq_1
 
 
 def test_without_the_limits_the_relative_run_goes_on_past_the_stop():
-    info, _ = _gn_center_reaching(5.0, reference="relative")
+    info, _ = _gn_center_reaching(5.0, admittance_form="relative")
     stopped_at = info["safety_stop"]["time"]
-    info, rec = _gn_center_reaching(5.0, reference="relative", safety="off")
+    info, rec = _gn_center_reaching(5.0, admittance_form="relative", safety="off")
     assert "safety_stop" not in info and rec["time"][-1] > stopped_at
 
 
@@ -166,11 +167,11 @@ def test_a_one_tick_excursion_is_caught_on_its_tick(tick):
 
 
 def test_v1_is_eq_17_with_the_panda_limits_and_v0_keeps_the_earlier_defaults():
-    assert V0_DEFAULTS == {"reference": "relative", "safety": "off", "sensor_noise": {"timing_jitter": 0.0}}
+    assert V0_DEFAULTS == {"admittance_form": "relative", "safety": "off", "sensor_noise": {"timing_jitter": 0.0}}
     for current, legacy in zip(ENV_IDS, LEGACY_ENV_IDS):
         new, old = gym.make(current).unwrapped, gym.make(legacy).unwrapped
-        assert new.admittance_config.reference == "static" and new.safety == SafetyLimits.panda()
-        assert old.admittance_config.reference == "relative" and old.safety is None
+        assert new.admittance_config.admittance_form == "static" and new.safety == SafetyLimits.panda()
+        assert old.admittance_config.admittance_form == "relative" and old.safety is None
         assert new.sensor_noise.timing_jitter > 0 and old.sensor_noise.timing_jitter == 0
         lqt_new, lqt_old = gym.make(current, updater="lqt").unwrapped, gym.make(legacy, updater="lqt").unwrapped
         assert lqt_new.updater.config.x_prediction == "hold"  # Algorithm 1 as printed
@@ -180,13 +181,25 @@ def test_v1_is_eq_17_with_the_panda_limits_and_v0_keeps_the_earlier_defaults():
 
 def test_the_admittance_form_is_given_once():
     env = gym.make("vf_envs/TargetFollowing-v0", admittance={"damping": 20.0}).unwrapped  # v0's form fills it in
-    assert env.admittance_config.reference == "relative" and env.admittance_config.damping == (20.0,) * 3
+    assert env.admittance_config.admittance_form == "relative" and env.admittance_config.damping == (20.0,) * 3
     with pytest.raises(VFError, match="given twice"):
-        gym.make("vf_envs/TargetFollowing-v1", reference="relative", admittance={"reference": "static"})
-    named = gym.make("vf_envs/TargetFollowing-v1", admittance={"reference": "relative"}).unwrapped  # it names its own
-    assert named.admittance_config.reference == "relative"
+        gym.make("vf_envs/TargetFollowing-v1", admittance_form="relative", admittance={"admittance_form": "static"})
+    named = gym.make("vf_envs/TargetFollowing-v1", admittance={"admittance_form": "relative"}).unwrapped  # it names its own
+    assert named.admittance_config.admittance_form == "relative"
     with pytest.raises(VFError, match="unknown admittance field"):
         gym.make("vf_envs/TargetFollowing-v1", admittance={"bogus": 1})
+
+
+def test_reference_is_the_former_name_of_admittance_form():
+    with pytest.warns(DeprecationWarning, match="reference= is now called admittance_form="):
+        env = gym.make("vf_envs/TargetFollowing-v1", reference="relative").unwrapped
+    assert env.admittance_config.admittance_form == "relative"
+    with pytest.warns(DeprecationWarning, match="overrides admittance_form='relative'"):  # v0's own form
+        env = gym.make("vf_envs/TargetFollowing-v0", reference="static").unwrapped
+    assert env.admittance_config.admittance_form == "static"
+    with pytest.warns(DeprecationWarning, match="reference= is now called admittance_form="):
+        env = gym.make("vf_envs/CenterReaching-v1", admittance={"reference": "relative", "damping": 20.0}).unwrapped
+    assert env.admittance_config == AdmittanceConfig(damping=20.0, admittance_form="relative")
 
 
 def test_other_collision_thresholds_are_a_mapping_away():

@@ -34,7 +34,15 @@ from vf_envs._numba_cache import kernel
 from vf_envs._validation import choice, nonnegative_weights, positive_float
 from vf_envs.errors import VFError
 
-__all__ = ["ADMITTANCE_FORMS", "DEFAULT_ADMITTANCE_FORM", "Admittance", "AdmittanceConfig", "admittance_form", "admittance_step"]
+__all__ = [
+    "ADMITTANCE_FORMS",
+    "DEFAULT_ADMITTANCE_FORM",
+    "Admittance",
+    "AdmittanceConfig",
+    "admittance_step",
+    "check_admittance_form",
+    "renamed_keyword",
+]
 
 #: Forms of the admittance, the default first: eq. 17 as printed, or relative to the moving reference.
 ADMITTANCE_FORMS = ("static", "relative")
@@ -42,15 +50,30 @@ ADMITTANCE_FORMS = ("static", "relative")
 DEFAULT_ADMITTANCE_FORM = ADMITTANCE_FORMS[0]
 
 
-def admittance_form(value: Any) -> str:
+def check_admittance_form(value: Any, name: str = "admittance_form") -> str:
     """Validate an admittance form name ("moving", its former name, maps to "relative" with a warning)."""
     if value == "moving":
-        warnings.warn("reference='moving' is now called 'relative'", DeprecationWarning, stacklevel=3)
+        warnings.warn(f"{name}='moving' is now called 'relative'", DeprecationWarning, stacklevel=3)
         return "relative"
-    return choice("reference", value, ADMITTANCE_FORMS)
+    return choice(name, value, ADMITTANCE_FORMS)
 
 
-@dataclass(frozen=True)
+def renamed_keyword(new: str, old: str, new_value: Any, old_value: Any, default: Any, stacklevel: int = 3) -> Any:
+    """The value of keyword ``new``, given as ``new_value`` or, under its former name ``old``, as ``old_value``.
+
+    ``old_value`` None: not given, ``new_value`` stands. Given: it stands, with a DeprecationWarning that also
+    names the ``new_value`` it overrides where that is not ``default`` (a registered env's own keyword, e.g.
+    ``-v0``'s ``admittance_form="relative"``, which a user of the former name means to override).
+    """
+    if old_value is None:
+        return new_value
+    overrides = f" (it overrides {new}={new_value!r})" if new_value != default and new_value != old_value else ""
+    warnings.warn(f"{old}= is now called {new}=; {old}= will be removed{overrides}", DeprecationWarning,
+                  stacklevel=stacklevel)  # fmt: skip
+    return old_value
+
+
+@dataclass(frozen=True, init=False)
 class AdmittanceConfig:
     """Parameters of eq. 17 (per-axis diagonals, scalars broadcast).
 
@@ -58,24 +81,45 @@ class AdmittanceConfig:
         mass: m [kg], > 0.
         damping: b [N s/m], >= 0.
         stiffness: k [N/m], >= 0 (0: free admittance without a fixture).
-        reference: "static" (eq. 17 as printed, the default) or "relative"
-            (M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F). "moving", the former
-            name of "relative", is accepted with a DeprecationWarning.
+        admittance_form: "static" (eq. 17 as printed, the default) or
+            "relative" (M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F). Its
+            former name ``reference`` and "moving", the former name of
+            "relative", are accepted with a DeprecationWarning.
     """
 
-    mass: float | tuple[float, float, float] = 1.5
-    damping: float | tuple[float, float, float] = 15.0
-    stiffness: float | tuple[float, float, float] = 200.0
-    reference: str = DEFAULT_ADMITTANCE_FORM
+    mass: float | tuple[float, float, float]
+    damping: float | tuple[float, float, float]
+    stiffness: float | tuple[float, float, float]
+    admittance_form: str
 
-    def __post_init__(self) -> None:
-        mass = nonnegative_weights("mass", self.mass)
+    def __init__(
+        self,
+        mass: float | tuple[float, float, float] = 1.5,
+        damping: float | tuple[float, float, float] = 15.0,
+        stiffness: float | tuple[float, float, float] = 200.0,
+        admittance_form: str = DEFAULT_ADMITTANCE_FORM,
+        *,
+        reference: str | None = None,
+    ) -> None:
+        form = renamed_keyword("admittance_form", "reference", admittance_form, reference, DEFAULT_ADMITTANCE_FORM)
+        mass = nonnegative_weights("mass", mass)
         if (mass <= 0).any():
             raise VFError(f"mass must be > 0 on every axis, got {mass.tolist()}")
         object.__setattr__(self, "mass", tuple(mass))
-        object.__setattr__(self, "damping", tuple(nonnegative_weights("damping", self.damping)))
-        object.__setattr__(self, "stiffness", tuple(nonnegative_weights("stiffness", self.stiffness)))
-        object.__setattr__(self, "reference", admittance_form(self.reference))
+        object.__setattr__(self, "damping", tuple(nonnegative_weights("damping", damping)))
+        object.__setattr__(self, "stiffness", tuple(nonnegative_weights("stiffness", stiffness)))
+        object.__setattr__(self, "admittance_form", check_admittance_form(form))
+
+    @property
+    def reference(self) -> str:
+        """Deprecated name of :attr:`admittance_form`."""
+        warnings.warn("AdmittanceConfig.reference is now called admittance_form", DeprecationWarning, stacklevel=2)
+        return self.admittance_form
+
+    @property
+    def relative(self) -> bool:
+        """Whether the form is "relative" (the dynamics on the deviation from the moving reference)."""
+        return self.admittance_form == "relative"
 
     @property
     def natural_frequency(self) -> np.ndarray:
@@ -118,7 +162,7 @@ class Admittance:
         #: Rows μ̂, μ̂̇, μ̂̈ and, for the "relative" form, the reference μ, μ̇ of
         #: the previous step (5, 3); updated in place by :meth:`step`.
         self.state = np.zeros((5, 3))
-        self._moving = config.reference == "relative"
+        self._relative = config.relative
 
     @property
     def position(self) -> np.ndarray:
@@ -178,15 +222,15 @@ class Admittance:
             (μ̂, μ̂̇, μ̂̈) after the step -- the command of the inner controller
             (views of :attr:`state`, overwritten by the next step).
         """
-        zero, moving = self._zero, self._moving
-        admittance_step(moving, self._ad, self._bd, self._m, self._b, self._k, self.state, force, reference,
-                        zero if reference_velocity is None or not moving else reference_velocity,
-                        zero if reference_acceleration is None or not moving else reference_acceleration)  # fmt: skip
+        zero, relative = self._zero, self._relative
+        admittance_step(relative, self._ad, self._bd, self._m, self._b, self._k, self.state, force, reference,
+                        zero if reference_velocity is None or not relative else reference_velocity,
+                        zero if reference_acceleration is None or not relative else reference_acceleration)  # fmt: skip
         return self.position, self.velocity, self.acceleration
 
 
 @kernel
-def admittance_step(moving, ad, bd, m, b, k, state, force, ref, ref_d, ref_dd):  # pragma: no cover - compiled
+def admittance_step(relative, ad, bd, m, b, k, state, force, ref, ref_d, ref_dd):  # pragma: no cover - compiled
     """In place on state = [μ̂; μ̂̇; μ̂̈; μ_prev; μ̇_prev]: one exact step.
 
     "static": μ̂ is the state and the reference μ is held over the step, so
@@ -195,7 +239,7 @@ def admittance_step(moving, ad, bd, m, b, k, state, force, ref, ref_d, ref_dd): 
     does, so it is carried over from the previous reference and μ̂ = μ + e.
     """
     for i in range(3):
-        if moving:
+        if relative:
             e = state[0, i] - state[3, i]
             ed = state[1, i] - state[4, i]
             state[3, i] = ref[i]

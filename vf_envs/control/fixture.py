@@ -81,7 +81,7 @@ class FixtureController:
         self.home = np.array(home, dtype=np.float64)
         self._gain_array = self.gains.as_array()
         self._matrices = self.admittance.matrices
-        self._relative = self.admittance.config.reference == "relative"
+        self._relative = self.admittance.config.relative
         #: μ(s) of the last tick [m].
         self.mu = np.zeros(3)
         #: The joint torques of the last tick [N m].
@@ -114,9 +114,9 @@ class FixtureController:
         return self._loop
 
     @property
-    def form(self) -> str:
-        """The admittance form, "relative" or "static"."""
-        return self.admittance.config.reference
+    def admittance_form(self) -> str:
+        """The admittance form, "static" or "relative"."""
+        return self.admittance.config.admittance_form
 
     @property
     def mu_hat(self) -> np.ndarray:

@@ -78,9 +78,9 @@ def fixture_tick(fx, phase, force, jac, jminv, qfrc_bias, jac_com, extra_weight,
         for j in range(n):
             tau[j] = min(max(bias[j], -tau_limit[j]), tau_limit[j])
         return
-    moving, rates, alpha = fx.relative, fx.rates, fx.alpha
+    relative, rates, alpha = fx.relative, fx.rates, fx.alpha
     sd, sdd = phase[1], phase[2]
-    if moving and fx.filtered:
+    if relative and fx.filtered:
         rates[0] += alpha * (sd - rates[0])
         rates[1] += alpha * (sdd - rates[1])
         sd, sdd = rates[0], rates[1]
@@ -88,12 +88,12 @@ def fixture_tick(fx, phase, force, jac, jminv, qfrc_bias, jac_com, extra_weight,
     eval_point(fx.breaks, fx.c0, fx.c1, fx.c2, phase[0], ev)
     ref_d = np.zeros(3)
     ref_dd = np.zeros(3)
-    if moving:
+    if relative:
         for i in range(3):
             ref_d[i] = ev[1, i] * sd
             ref_dd[i] = ev[2, i] * sd * sd + ev[1, i] * sdd
     adm, mbk = fx.admittance, fx.mbk
-    admittance_step(moving, fx.ad, fx.bd, mbk[0], mbk[1], mbk[2], adm, force, ev[0], ref_d, ref_dd)
+    admittance_step(relative, fx.ad, fx.bd, mbk[0], mbk[1], mbk[2], adm, force, ev[0], ref_d, ref_dd)
     for i in range(3):
         fx.mu[i] = ev[0, i]
     osc_torque(jac, jminv, bias, q, qd, x, rot, adm[0], adm[1], adm[2], fx.rotation, fx.home, fx.gains, tau_limit,

@@ -20,7 +20,7 @@ from gymnasium import spaces
 
 from vf_envs._validation import boolean, bounded_float, build_config, choice, positive_float, vector3
 from vf_envs.control import AdmittanceConfig, ArmImpedance, CartesianGains, FixtureController, HumanHand
-from vf_envs.control.admittance import DEFAULT_ADMITTANCE_FORM, admittance_form
+from vf_envs.control.admittance import DEFAULT_ADMITTANCE_FORM, check_admittance_form, renamed_keyword
 from vf_envs.control.hand import NOISE_CHANNELS
 from vf_envs.curves import Curve, library
 from vf_envs.envs import _ticks
@@ -181,14 +181,15 @@ class VirtualFixtureEnv(gym.Env):
     ``operator_profile`` (an ArmImpedance, a mapping of its fields, or an
     object with an ``arm`` attribute); ``admittance`` (AdmittanceConfig or
     mapping; defaults m = 1.5 kg, b = 15 N s/m, k = 200 N/m);
-    ``reference`` ("static", the default: eq. 17 as printed; "relative":
+    ``admittance_form`` ("static", the default: eq. 17 as printed; "relative":
     M(μ̂̈ - μ̈) + B(μ̂̇ - μ̇) + K(μ̂ - μ) = F with μ̇, μ̈ of eq. 4; the
     default of ``-v0``). The relative form offers no resistance along the
     curve, and inside a bend (the EE nearer the osculating centre than the
     curve) a phase that follows the EE feeds back μ̇ faster than ẋ (eq. 10),
     so the tangential mass and damping turn negative: with GN in center
     reaching every run ends in a safety stop within seconds
-    (docs/design.md §7.2); ``safety`` ("panda", the default: the Panda's
+    (docs/design.md §7.2; its former name ``reference`` is accepted with a
+    DeprecationWarning); ``safety`` ("panda", the default: the Panda's
     joint position and velocity, Cartesian velocity and collision limits,
     :meth:`vf_envs.sim.safety.SafetyLimits.panda`; "off", the default of
     ``-v0``; or a :class:`~vf_envs.sim.safety.SafetyLimits` or a mapping of
@@ -228,16 +229,16 @@ class VirtualFixtureEnv(gym.Env):
 
     ## Version History
 
-    * v1: eq. 17 as printed by default (``reference="static"``) and the
+    * v1: eq. 17 as printed by default (``admittance_form="static"``) and the
       Panda's safety limits (``safety="panda"``): a run that crosses one ends
       in a safety stop (docs/design.md §7.2); the measurement model adds the
       sampling jitter of the updater's x fitted to a real Panda's recordings
       (:class:`~vf_envs.sim.sensors.SensorNoise`, §7.5); in target following
       the LQT holds x over its window, as Algorithm 1 is printed (§7.1).
-      ``vf_envs/<Task>-v0`` stays registered with ``reference="relative",
+      ``vf_envs/<Task>-v0`` stays registered with ``admittance_form="relative",
       safety="off"``, no jitter and target following's predicted x.
     * v0: initial release. Since: the relative admittance form and the
-      measurement model by default (``reference="static"`` and
+      measurement model by default (``admittance_form="static"`` and
       ``sensor_noise=False`` give the earlier behaviour); the
       ``observation="dict"`` option and :meth:`compute_reward`; the
       ``closed_curve`` option (closed curves were taken as open before);
@@ -265,7 +266,7 @@ class VirtualFixtureEnv(gym.Env):
         max_force: float = 40.0,
         operator_profile: Any = None,
         admittance: AdmittanceConfig | Mapping[str, Any] | None = None,
-        reference: str = DEFAULT_ADMITTANCE_FORM,
+        admittance_form: str = DEFAULT_ADMITTANCE_FORM,
         reference_cutoff: float | None = 20.0,
         gains: CartesianGains | None = None,
         sensor_noise: bool | SensorNoise | Mapping[str, float] = True,
@@ -284,6 +285,7 @@ class VirtualFixtureEnv(gym.Env):
         workspace_radius: float = 0.5,
         closed_curve: str = "refuse",
         safety: str | SafetyLimits | Mapping[str, Any] = "panda",
+        reference: str | None = None,
     ) -> None:
         self.task = make_task(task)
         if not isinstance(updater, str) or updater not in available_updaters():
@@ -321,7 +323,8 @@ class VirtualFixtureEnv(gym.Env):
                                         "m: from what the encoders resolve to beyond the Panda's reach")
         arm = self._make_arm(operator_profile)
         max_force = bounded_float("max_force", max_force, *MAX_FORCE_RANGE, "N: up to beyond any person's push")
-        admittance = self._make_admittance(admittance, reference)
+        admittance_form = renamed_keyword("admittance_form", "reference", admittance_form, reference, DEFAULT_ADMITTANCE_FORM, 4)
+        admittance = self._make_admittance(admittance, admittance_form)
         self.sensor_noise = sensor_noise_config(sensor_noise)
         self.observe_phase = boolean("observe_phase", observe_phase)
         self.observation_mode = choice("observation", observation, OBSERVATIONS)
@@ -409,32 +412,41 @@ class VirtualFixtureEnv(gym.Env):
                           f"tool pointing down (IK error {err:.3g} m)")  # fmt: skip
 
     @staticmethod
-    def _make_admittance(admittance: Any, reference: str) -> AdmittanceConfig:
-        """The admittance of ``admittance`` (a config, a mapping of its fields, or None) in the form ``reference``.
+    def _make_admittance(admittance: Any, form: str) -> AdmittanceConfig:
+        """The admittance of ``admittance`` (a config, a mapping of its fields, or None) in the form ``form``.
 
-        An ``admittance`` that names its form keeps it when ``reference`` is the default; two different forms
+        An ``admittance`` that names its form keeps it when ``form`` is the default; two different forms
         given explicitly are refused.
         """
-        form = admittance_form(reference)
+        form = check_admittance_form(form)
         if admittance is None:
-            return AdmittanceConfig(reference=form)
+            return AdmittanceConfig(admittance_form=form)
         if isinstance(admittance, Mapping):
             fields = dict(admittance)
-            unknown = sorted(map(repr, set(fields) - {f.name for f in dataclasses.fields(AdmittanceConfig)}))
+            if "reference" in fields:  # the field's former name
+                fields["admittance_form"] = renamed_keyword(
+                    "admittance_form",
+                    "reference",
+                    fields.get("admittance_form", DEFAULT_ADMITTANCE_FORM),
+                    fields.pop("reference"),
+                    DEFAULT_ADMITTANCE_FORM,
+                    5,
+                )
+            valid = [f.name for f in dataclasses.fields(AdmittanceConfig)]
+            unknown = sorted(map(repr, set(fields) - set(valid)))
             if unknown:
-                raise VFError(f"unknown admittance field(s) {', '.join(unknown)}; valid: mass, damping, stiffness, "
-                              "reference")  # fmt: skip
-            if "reference" not in fields:
-                fields["reference"] = form
-            elif form != DEFAULT_ADMITTANCE_FORM and admittance_form(fields["reference"]) != form:
-                raise VFError(f"the admittance form is given twice, reference={reference!r} and admittance's "
-                              f"reference={fields['reference']!r}: give it once")  # fmt: skip
+                raise VFError(f"unknown admittance field(s) {', '.join(unknown)}; valid: {', '.join(valid)}")
+            if "admittance_form" not in fields:
+                fields["admittance_form"] = form
+            elif form != DEFAULT_ADMITTANCE_FORM and check_admittance_form(fields["admittance_form"]) != form:
+                raise VFError(f"the admittance form is given twice, admittance_form={form!r} and admittance's "
+                              f"admittance_form={fields['admittance_form']!r}: give it once")  # fmt: skip
             return AdmittanceConfig(**fields)
         if not isinstance(admittance, AdmittanceConfig):
             raise VFError(f"admittance must be an AdmittanceConfig or a mapping, got {type(admittance).__name__}")
-        if form != DEFAULT_ADMITTANCE_FORM and admittance.reference != form:
-            raise VFError(f"the admittance form is given twice, reference={reference!r} and an AdmittanceConfig "
-                          f"with reference={admittance.reference!r}: give it once")  # fmt: skip
+        if form != DEFAULT_ADMITTANCE_FORM and admittance.admittance_form != form:
+            raise VFError(f"the admittance form is given twice, admittance_form={form!r} and an AdmittanceConfig "
+                          f"with admittance_form={admittance.admittance_form!r}: give it once")  # fmt: skip
         return admittance
 
     @staticmethod

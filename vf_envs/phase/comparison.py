@@ -44,8 +44,13 @@ __all__ = [
 
 
 def default_updater_options(name: str, task: str) -> dict[str, Any]:
-    """Options used for ``name`` on ``task``: the LQT gets the task's preset."""
-    return {"preset": task} if name == "lqt" else {}
+    """Options used for ``name`` on the registered task ``task``: the task's own (the LQT's weights).
+
+    :meth:`vf_envs.envs.tasks.Task.updater_options` decides them.
+    """
+    from vf_envs.envs.tasks import make_task  # the task owns its updaters' options; the envs import the updaters
+
+    return make_task(task).updater_options(name)
 
 
 @dataclass(frozen=True)
