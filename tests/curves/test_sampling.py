@@ -167,6 +167,12 @@ def test_a_recording_in_the_wrong_units_hits_the_sample_cap():
         spatial_sampling(pts_mm, 0.005)
 
 
+def test_a_spacing_that_asks_for_infinitely_many_samples_is_refused_with_a_message():
+    """L/Δ overflows to inf (a 1e12 m recording at 1e-300 m): the same refusal, not an OverflowError."""
+    with pytest.raises(VFError, match=r"up to infinitely many samples, more than the limit"):
+        spatial_sampling(np.array([[1e12, 0.0], [0.0, 0.0]]), 1e-300)
+
+
 @pytest.mark.parametrize("method", ["chord", "arclength"])
 def test_remainder_shorter_than_spacing_is_dropped(method):
     pts = np.array([[0.0, 0.0], [1.05, 0.0]])

@@ -102,7 +102,8 @@ def spatial_sampling(points: Any, spacing: float, times: Any = None, *, method: 
     bound = total / spacing * (1.0 + LENGTH_RTOL)  # chords are never longer than the arcs they span
     if bound > MAX_SAMPLES:
         raise VFError(
-            f"the recording is {total:.6g} m long: at spacing {spacing} m that is up to {math.floor(bound) + 1} "
+            f"the recording is {total:.6g} m long: at spacing {spacing} m that is up to "
+            f"{math.floor(bound) + 1 if math.isfinite(bound) else 'infinitely many'} "
             f"samples, more than the limit of {MAX_SAMPLES} (positions must be in metres)"
         )
     if method == "chord":
