@@ -1,4 +1,5 @@
-"""The Bernstein evaluation: the three coordinates' shared pass gives the per-coordinate scheme's values bit for bit."""
+"""The Bernstein evaluation: the three coordinates' shared pass gives the per-coordinate scheme's values bit for bit,
+and the scheme is the Bernstein polynomial."""
 
 import numba
 import numpy as np
@@ -9,36 +10,41 @@ from vf_envs.curves import _kernels
 
 
 @numba.njit
-def _per_coordinate(coef, u):
-    """The scaled Horner scheme one coordinate at a time, its binomials rebuilt for each (compiled alike)."""
-    deg = coef.shape[0] - 1
+def _per_coordinate(hcoef, u):
+    """The scaled Horner scheme one coordinate at a time, its scale rebuilt for each (compiled alike)."""
+    deg = hcoef.shape[0] - 1
     v = 1.0 - u
     out = np.empty(3)
     for d in range(3):
-        binom = 1.0
+        scale = 1.0
         if u <= 0.5:
-            t, acc = u / v, coef[deg, d]
+            t, acc = u / v, hcoef[deg, d]
             for i in range(deg - 1, -1, -1):
-                binom = binom * (i + 1) / (deg - i)
-                acc = acc * t + coef[i, d] * binom
-            out[d] = acc * v**deg
+                scale *= v
+                acc = acc * t + hcoef[i, d]
         else:
-            t, acc = v / u, coef[0, d]
+            t, acc = v / u, hcoef[0, d]
             for i in range(1, deg + 1):
-                binom = binom * (deg - i + 1) / i
-                acc = acc * t + coef[i, d] * binom
-            out[d] = acc * u**deg
+                scale *= u
+                acc = acc * t + hcoef[i, d]
+        out[d] = acc * scale
     return out
 
 
 @pytest.mark.parametrize("degree", [1, 2, 5, 13, 29, 70])
 def test_the_shared_pass_equals_the_scheme_per_coordinate_bit_for_bit(degree):
     rng = np.random.default_rng(degree)
-    coef = rng.normal(size=(2, degree + 1, 3))
+    coef = _kernels.horner_form(rng.normal(size=(2, degree + 1, 3)))
     out = np.empty((1, 3))
     for u in np.r_[0.0, 0.5, 1.0, rng.uniform(0.0, 1.0, 40)]:
         _kernels.bernstein_into(coef, 1, u, out, 0)
         np.testing.assert_array_equal(out[0], _per_coordinate(np.ascontiguousarray(coef[1]), u))
+
+
+def test_the_horner_form_is_each_control_point_times_its_binomial_coefficient():
+    coef = np.ones((2, 6, 3))
+    np.testing.assert_array_equal(_kernels.horner_form(coef)[1, :, 0], [1, 5, 10, 10, 5, 1])
+    assert not _kernels.horner_form(coef).flags.writeable
 
 
 @pytest.mark.parametrize("degree", [3, 13, 40])
@@ -49,5 +55,5 @@ def test_the_evaluation_is_the_bernstein_polynomial(degree):
     poly = BPoly(coef.transpose(1, 0, 2), [0.0, 1.0])
     out = np.empty((1, 3))
     for u in rng.uniform(0.0, 1.0, 30):
-        _kernels.bernstein_into(coef, 0, u, out, 0)
+        _kernels.bernstein_into(_kernels.horner_form(coef), 0, u, out, 0)
         np.testing.assert_allclose(out[0], poly(u), rtol=1e-9, atol=1e-9 * np.abs(coef).max())

@@ -96,7 +96,7 @@ class FixtureController:
         seg = self.curve.segments
         ad, bd, mbk = self._matrices
         return FixtureLoop(self.guides, self._relative, self.reference_cutoff is not None, self._alpha, self._rates,
-                           seg.breaks, seg.c0, seg.c1, seg.c2, ad, bd, mbk, self.admittance.state, self.mu,
+                           seg.breaks, seg.h0, seg.h1, seg.h2, ad, bd, mbk, self.admittance.state, self.mu,
                            self.rotation, self.home, self._gain_array, self.torque_limits, self.tau)  # fmt: skip
 
     def __getstate__(self) -> dict:

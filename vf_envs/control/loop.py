@@ -38,9 +38,9 @@ class FixtureLoop(NamedTuple):
     alpha: float  #: the low-pass coefficient
     rates: np.ndarray  #: (2,) the low-pass's state: the filtered ṡ, s̈
     breaks: np.ndarray  #: the curve's Bézier segments (:attr:`vf_envs.curves.Curve.segments`)
-    c0: np.ndarray
-    c1: np.ndarray
-    c2: np.ndarray
+    h0: np.ndarray
+    h1: np.ndarray
+    h2: np.ndarray
     ad: np.ndarray  #: :attr:`Admittance.matrices <vf_envs.control.admittance.Admittance.matrices>`
     bd: np.ndarray
     mbk: np.ndarray
@@ -85,7 +85,7 @@ def fixture_tick(fx, phase, force, jac, jminv, qfrc_bias, jac_com, extra_weight,
         rates[1] += alpha * (sdd - rates[1])
         sd, sdd = rates[0], rates[1]
     ev = np.empty((3, 3))
-    eval_point(fx.breaks, fx.c0, fx.c1, fx.c2, phase[0], ev)
+    eval_point(fx.breaks, fx.h0, fx.h1, fx.h2, phase[0], ev)
     ref_d = np.zeros(3)
     ref_dd = np.zeros(3)
     if relative:

@@ -5,58 +5,74 @@ for each derivative order, control points ``c`` of shape (m, n, 3) in the
 Bernstein basis of the local coordinate ``u = (s - breaks[j]) / h_j``. These
 kernels evaluate μ, μ', μ'' at arc-length coordinates with the package's
 extrapolation rule: outside [0, L] the curve continues along its end
-tangent (μ'' = 0 there). :class:`scipy.interpolate.BPoly` evaluates the same
-representation and is the reference they are tested against.
+tangent (μ'' = 0 there). They take the control points in Horner form,
+``h0, h1, h2`` (:func:`horner_form`, :attr:`BezierSegments.h0
+<vf_envs.curves.bases.BezierSegments>` ...). :class:`scipy.interpolate.BPoly`
+evaluates the Bernstein representation and is the reference they are tested
+against.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from vf_envs._numba_cache import kernel
 
-__all__ = ["NEAREST_CAP", "bernstein_into", "eval_many", "eval_point", "eval_point_inlined", "nearest_candidates",
+__all__ = ["NEAREST_CAP", "bernstein_into", "horner_form", "eval_many", "eval_point", "eval_point_inlined", "nearest_candidates",
            "nearest_many", "refine_nearest"]
 
 
-@kernel(inline="always")
-def bernstein_into(coef, j, u, out, row):  # pragma: no cover - compiled
-    """out[row, :] = Σ_i coef[j, i] b_{i,n-1}(u), for u in [0, 1].
+def horner_form(coef: np.ndarray) -> np.ndarray:
+    """The control points ``coef`` (m, n, 3) times their binomial coefficients C(n - 1, i): what the kernels take.
 
-    Uses the scaled Horner scheme on ``t = u/(1-u)`` (or its mirror for
-    u > 1/2), which is as accurate as the direct Bernstein sum (every term is
-    bounded by |coef| b_i(u)) and costs O(n) per coordinate. The binomial
-    coefficient of a step is computed once for the three coordinates, which
-    advance side by side (one chain of divisions, not three in turn).
+    Σ_i c_i C(n-1, i) u^i (1-u)^(n-1-i) = (1-u)^(n-1) Σ_i (c_i C(n-1, i)) t^i with t = u/(1-u): with the
+    binomials folded into the coefficients once, each evaluation is a plain Horner scheme (no division in its
+    chain). C(n-1, i) is an integer, exact in float64 (n <= 1000), so each product is rounded once.
     """
-    n = coef.shape[1]
+    coef = np.asarray(coef, dtype=np.float64)
+    deg = coef.shape[1] - 1
+    binom = np.array([math.comb(deg, i) for i in range(deg + 1)], dtype=np.float64)
+    out = np.ascontiguousarray(coef * binom[None, :, None])
+    out.setflags(write=False)
+    return out
+
+
+@kernel(inline="always")
+def bernstein_into(hcoef, j, u, out, row):  # pragma: no cover - compiled
+    """out[row, :] = Σ_i c[j, i] b_{i,n-1}(u), for u in [0, 1], from ``hcoef`` = :func:`horner_form` of c.
+
+    The scaled Horner scheme on ``t = u/(1-u)`` (or its mirror for u > 1/2),
+    as accurate as the direct Bernstein sum (every term is bounded by
+    |c| b_i(u)), O(n) per coordinate; the three coordinates advance side by
+    side and the scale (1-u)^(n-1) is built in the same pass.
+    """
+    n = hcoef.shape[1]
     deg = n - 1
     if deg == 0:
         for d in range(3):
-            out[row, d] = coef[j, 0, d]
+            out[row, d] = hcoef[j, 0, d]
         return
-    c = coef[j]
+    c = hcoef[j]
     v = 1.0 - u
-    binom = 1.0
+    scale = 1.0
     if u <= 0.5:
         t = u / v
-        scale = v**deg
         a0, a1, a2 = c[deg, 0], c[deg, 1], c[deg, 2]
         for i in range(deg - 1, -1, -1):
-            # binomial C(deg, i) built downwards: C(deg, i) = C(deg, i+1) (i+1)/(deg-i)
-            binom = binom * (i + 1) / (deg - i)
-            a0 = a0 * t + c[i, 0] * binom
-            a1 = a1 * t + c[i, 1] * binom
-            a2 = a2 * t + c[i, 2] * binom
+            scale *= v
+            a0 = a0 * t + c[i, 0]
+            a1 = a1 * t + c[i, 1]
+            a2 = a2 * t + c[i, 2]
     else:
         t = v / u
-        scale = u**deg
         a0, a1, a2 = c[0, 0], c[0, 1], c[0, 2]
         for i in range(1, deg + 1):
-            binom = binom * (deg - i + 1) / i
-            a0 = a0 * t + c[i, 0] * binom
-            a1 = a1 * t + c[i, 1] * binom
-            a2 = a2 * t + c[i, 2] * binom
+            scale *= u
+            a0 = a0 * t + c[i, 0]
+            a1 = a1 * t + c[i, 1]
+            a2 = a2 * t + c[i, 2]
     out[row, 0] = a0 * scale
     out[row, 1] = a1 * scale
     out[row, 2] = a2 * scale
@@ -79,44 +95,44 @@ def _locate(breaks, s):  # pragma: no cover - compiled
 
 
 @kernel
-def eval_point(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
+def eval_point(breaks, h0, h1, h2, s, out):  # pragma: no cover - compiled
     """out[0], out[1], out[2] = μ(s), μ'(s), μ''(s) for a scalar s [m]."""
-    eval_point_inlined(breaks, c0, c1, c2, s, out)
+    eval_point_inlined(breaks, h0, h1, h2, s, out)
 
 
 @kernel(inline="always")
-def eval_point_inlined(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
+def eval_point_inlined(breaks, h0, h1, h2, s, out):  # pragma: no cover - compiled
     """:func:`eval_point`, inlined into its caller: no call and no reference counting per point (the LQT's stages)."""
     lo = breaks[0]
     hi = breaks[breaks.shape[0] - 1]
     if s < lo or s > hi:
         edge = lo if s < lo else hi
         j, u = _locate(breaks, edge)
-        bernstein_into(c0, j, u, out, 0)
-        bernstein_into(c1, j, u, out, 1)
+        bernstein_into(h0, j, u, out, 0)
+        bernstein_into(h1, j, u, out, 1)
         for d in range(3):
             out[0, d] += out[1, d] * (s - edge)
             out[2, d] = 0.0
         return
     j, u = _locate(breaks, s)
-    bernstein_into(c0, j, u, out, 0)
-    bernstein_into(c1, j, u, out, 1)
-    bernstein_into(c2, j, u, out, 2)
+    bernstein_into(h0, j, u, out, 0)
+    bernstein_into(h1, j, u, out, 1)
+    bernstein_into(h2, j, u, out, 2)
 
 
 @kernel
-def eval_many(breaks, c0, c1, c2, s, out):  # pragma: no cover - compiled
+def eval_many(breaks, h0, h1, h2, s, out):  # pragma: no cover - compiled
     """out[k] = (μ, μ', μ'')(s[k]) for a 1-D array s; out has shape (n, 3, 3)."""
     tmp = np.empty((3, 3))
     for k in range(s.shape[0]):
-        eval_point(breaks, c0, c1, c2, s[k], tmp)
+        eval_point(breaks, h0, h1, h2, s[k], tmp)
         for r in range(3):
             for d in range(3):
                 out[k, r, d] = tmp[r, d]
 
 
 @kernel
-def refine_nearest(breaks, c0, c1, c2, x, s, lo, hi, tol):  # pragma: no cover - compiled
+def refine_nearest(breaks, h0, h1, h2, x, s, lo, hi, tol):  # pragma: no cover - compiled
     """The local minimum of ½|x - μ(s)|² in [lo, hi] from ``s``: safeguarded Newton steps, bisection fallback.
 
     Newton on the exact second derivative h = μ'ᵀμ' - (x - μ)ᵀμ''; a step
@@ -125,7 +141,7 @@ def refine_nearest(breaks, c0, c1, c2, x, s, lo, hi, tol):  # pragma: no cover -
     """
     out = np.empty((3, 3))
     for _ in range(100):
-        eval_point(breaks, c0, c1, c2, s, out)
+        eval_point(breaks, h0, h1, h2, s, out)
         e = x - out[0]
         grad = -np.dot(out[1], e)  # d/ds ½|x - μ|²
         hess = np.dot(out[1], out[1]) - np.dot(e, out[2])
@@ -147,7 +163,7 @@ NEAREST_CAP = 16
 
 
 @kernel
-def nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, x, tie_tolerance, tol, out_s, out_d):  # pragma: no cover
+def nearest_candidates(breaks, h0, h1, h2, s_grid, p_grid, x, tie_tolerance, tol, out_s, out_d):  # pragma: no cover
     """The refined local minima of |x - μ(s)| near the global one, best first; (their count, flat).
 
     A grid (``s_grid``, its points ``p_grid``) brackets every local minimum;
@@ -185,8 +201,8 @@ def nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, x, tie_tolerance, tol
         i = minima[order[j]]
         lo = s_grid[max(i - 1, 0)]
         hi = s_grid[min(i + 1, m - 1)]
-        s_star = refine_nearest(breaks, c0, c1, c2, x, s_grid[i], lo, hi, tol)
-        eval_point(breaks, c0, c1, c2, s_star, ev)
+        s_star = refine_nearest(breaks, h0, h1, h2, x, s_grid[i], lo, hi, tol)
+        eval_point(breaks, h0, h1, h2, s_star, ev)
         acc = 0.0
         for d in range(3):
             diff = x[d] - ev[0, d]
@@ -204,10 +220,10 @@ def nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, x, tie_tolerance, tol
 
 
 @kernel
-def nearest_many(breaks, c0, c1, c2, s_grid, p_grid, xs, tie_tolerance, tol, out):  # pragma: no cover - compiled
+def nearest_many(breaks, h0, h1, h2, s_grid, p_grid, xs, tie_tolerance, tol, out):  # pragma: no cover - compiled
     """out[k] = the global nearest s of xs[k] (:func:`nearest_candidates`' best) for every row of xs (n, 3)."""
     cand_s = np.empty(NEAREST_CAP)
     cand_d = np.empty(NEAREST_CAP)
     for k in range(xs.shape[0]):
-        nearest_candidates(breaks, c0, c1, c2, s_grid, p_grid, xs[k], tie_tolerance, tol, cand_s, cand_d)
+        nearest_candidates(breaks, h0, h1, h2, s_grid, p_grid, xs[k], tie_tolerance, tol, cand_s, cand_d)
         out[k] = cand_s[0]

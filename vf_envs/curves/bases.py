@@ -19,13 +19,14 @@ from finite differences of positions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.interpolate as si
 import scipy.linalg as sl
 from scipy.special import comb
 
+from vf_envs.curves._kernels import horner_form
 from vf_envs.errors import VFError
 
 __all__ = [
@@ -54,6 +55,9 @@ class BezierSegments:
         c2: (m, n - 2, 3) control points of μ'' [1/m].
         c3: (m, max(n - 3, 1), 3) control points of μ''' [1/m²] (zero for a
             quadratic).
+        h0, h1, h2: c0, c1, c2 in the Horner form the compiled kernels
+            evaluate (each control point times its binomial coefficient,
+            :func:`vf_envs.curves._kernels.horner_form`); derived, read-only.
     """
 
     breaks: np.ndarray
@@ -61,6 +65,13 @@ class BezierSegments:
     c1: np.ndarray
     c2: np.ndarray
     c3: np.ndarray
+    h0: np.ndarray = field(init=False, repr=False)
+    h1: np.ndarray = field(init=False, repr=False)
+    h2: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for name, coef in (("h0", self.c0), ("h1", self.c1), ("h2", self.c2)):
+            object.__setattr__(self, name, horner_form(coef))
 
     @classmethod
     def from_control_points(cls, breaks: np.ndarray, c0: np.ndarray) -> BezierSegments:

@@ -259,7 +259,7 @@ class Curve:
         flat = s_arr.reshape(-1)
         out = np.empty((flat.shape[0], 3, 3))
         seg = self.segments
-        _kernels.eval_many(seg.breaks, seg.c0, seg.c1, seg.c2, flat, out)
+        _kernels.eval_many(seg.breaks, seg.h0, seg.h1, seg.h2, flat, out)
         shape = s_arr.shape + (3,)
         return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)
 
@@ -372,7 +372,7 @@ class Curve:
         tie_tolerance = positive_float("tie_tolerance", tie_tolerance)
         s_grid, p_grid = self._grid
         seg, cand_s, cand_d = self.segments, np.empty(_kernels.NEAREST_CAP), np.empty(_kernels.NEAREST_CAP)
-        k, flat = _kernels.nearest_candidates(seg.breaks, seg.c0, seg.c1, seg.c2, s_grid, p_grid, x, tie_tolerance,
+        k, flat = _kernels.nearest_candidates(seg.breaks, seg.h0, seg.h1, seg.h2, s_grid, p_grid, x, tie_tolerance,
                                               self._refine_tolerance, cand_s, cand_d)  # fmt: skip
         step = s_grid[1] - s_grid[0]
         best_s, best_d = float(cand_s[0]), float(cand_d[0])
@@ -402,7 +402,7 @@ class Curve:
             raise VFError("points must be finite")
         s_grid, p_grid = self._grid
         seg, out = self.segments, np.empty(pts.shape[0])
-        _kernels.nearest_many(seg.breaks, seg.c0, seg.c1, seg.c2, s_grid, p_grid, np.ascontiguousarray(pts), TIE_TOLERANCE,
+        _kernels.nearest_many(seg.breaks, seg.h0, seg.h1, seg.h2, s_grid, p_grid, np.ascontiguousarray(pts), TIE_TOLERANCE,
                               self._refine_tolerance, out)  # fmt: skip
         return out
 

@@ -216,7 +216,7 @@ def _fit(kind: str, u: np.ndarray, y: np.ndarray, size: int, degree: int, length
 
 def _evaluate(seg: BezierSegments, s: np.ndarray) -> np.ndarray:
     out = np.empty((s.shape[0], 3, 3))
-    _kernels.eval_many(seg.breaks, seg.c0, seg.c1, seg.c2, np.ascontiguousarray(s, dtype=np.float64), out)
+    _kernels.eval_many(seg.breaks, seg.h0, seg.h1, seg.h2, np.ascontiguousarray(s, dtype=np.float64), out)
     return out
 
 

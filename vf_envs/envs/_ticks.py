@@ -155,7 +155,7 @@ def run_ticks(m, d, k, n, resume, step, sim, sensors, fixture, hand, updater, sa
                 if since == 0:
                     if updater.advance == _ADVANCE_PYTHON:
                         return k, NEEDS_UPDATE
-                    if not pk.advance(updater.advance, updater.breaks, updater.c0, updater.c1, updater.c2,
+                    if not pk.advance(updater.advance, updater.breaks, updater.h0, updater.h1, updater.h2,
                                       updater.params, updater.work, phase, sampled, meas[1], updater.dt,
                                       length):  # fmt: skip
                         return k, NON_FINITE

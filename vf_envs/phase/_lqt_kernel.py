@@ -78,7 +78,7 @@ def work_views(work, T):  # pragma: no cover - compiled
 
 
 @kernel
-def lqt_step(breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, out):  # pragma: no cover - compiled
+def lqt_step(breaks, h0, h1, h2, params, work, s, sd, sdd, x, xd, out):  # pragma: no cover - compiled
     """One LQT update from z_0 = (s, ṡ, s̈): solve, commit z_1 = A z_0 + B u_0 into out[0:3] and u_0 into out[3].
 
     The solve (:func:`lqt_riccati_solve`) starts from the warm start u in
@@ -93,7 +93,7 @@ def lqt_step(breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, out):  # pragm
     z0 = np.empty(3)
     z0[0], z0[1], z0[2] = s, sd, sdd
     it, du_norm, converged, cost = lqt_riccati_solve(
-        breaks, c0, c1, c2, z0, u, x, xd, params[L_LEAD], A, B, params[L_QP : L_QP + 3], params[L_QV : L_QV + 3],
+        breaks, h0, h1, h2, z0, u, x, xd, params[L_LEAD], A, B, params[L_QP : L_QP + 3], params[L_QV : L_QV + 3],
         params[L_QA], params[L_R], int(params[L_MAX_IT]), params[L_TOL], Z, Ws, ws, K, kff,
     )  # fmt: skip
     lqt_commit(params, work, z0, it, du_norm, converged, cost, out)
@@ -126,9 +126,9 @@ def lqt_commit(params, work, z0, it, du_norm, converged, cost, out):  # pragma: 
 
 
 @kernel
-def _stage_terms(breaks, c0, c1, c2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # pragma: no cover
+def _stage_terms(breaks, h0, h1, h2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # pragma: no cover
     """Fill W = JᵀQJ (3x3), w = JᵀQf (3,) at state z, x predicted ``lead`` s ahead; return fᵀQf."""
-    eval_point_inlined(breaks, c0, c1, c2, z[0], ev)
+    eval_point_inlined(breaks, h0, h1, h2, z[0], ev)
     sd = z[1]
     sdd = z[2]
     w00 = 0.0
@@ -165,7 +165,7 @@ def _stage_terms(breaks, c0, c1, c2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # p
 
 @kernel
 def lqt_riccati_solve(
-    breaks, c0, c1, c2, z0, u, x, xd, h, A, B, qp, qv, qa, r, max_iter, tol, Z, Ws, ws, K, kff
+    breaks, h0, h1, h2, z0, u, x, xd, h, A, B, qp, qv, qa, r, max_iter, tol, Z, Ws, ws, K, kff
 ):  # pragma: no cover - compiled
     """Gauss-Newton iterations on ``u`` (modified in place).
 
@@ -206,7 +206,7 @@ def lqt_riccati_solve(
         # Quadratic model of every stage (14).
         cost = 0.0
         for k in range(T):
-            cost += _stage_terms(breaks, c0, c1, c2, Z[k], x, xd, k * h, qp, qv, qa, ev, Ws[k], ws[k])
+            cost += _stage_terms(breaks, h0, h1, h2, Z[k], x, xd, k * h, qp, qv, qa, ev, Ws[k], ws[k])
         for k in range(T - 1):
             cost += r * u[k] * u[k]
         # Backward Riccati recursion of the linearised problem (15).

@@ -75,7 +75,7 @@ class AnalyticRateUpdater(PhaseUpdater):
 
     def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
         cfg, st, seg = self.config, self._state, self._curve.segments
-        eval_point(seg.breaks, seg.c0, seg.c1, seg.c2, st.s, self._buf)
+        eval_point(seg.breaks, seg.h0, seg.h1, seg.h2, st.s, self._buf)
         mu, d1, d2 = self._buf
         e = x - mu
         g = float(d1 @ e)

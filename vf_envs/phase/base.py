@@ -180,7 +180,7 @@ class PhaseUpdater(abc.ABC):
             advance, propagate, params = self.compiled_kernels()
             seg = self._curve.segments
             self._loop = kernels.PhaseLoop(advance, propagate, params, self.kernel_work(), float(self.dt),
-                                           float(self._curve.length), seg.breaks, seg.c0, seg.c1, seg.c2,
+                                           float(self._curve.length), seg.breaks, seg.h0, seg.h1, seg.h2,
                                            np.zeros(kernels.N_PHASE))  # fmt: skip
         self._store(self._loop.phase)
         return self._loop
@@ -296,7 +296,7 @@ class PhaseUpdater(abc.ABC):
     def _advanced(self, kernel: str, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
         """(s, ṡ, s̈) after one update by the compiled ``kernel`` (:func:`vf_envs.phase.kernels.step`), diagnostics set."""
         st, seg, out = self._state, self._curve.segments, np.empty(4)
-        residual = kernels.step(kernels.ADVANCE_KERNELS[kernel], seg.breaks, seg.c0, seg.c1, seg.c2,
+        residual = kernels.step(kernels.ADVANCE_KERNELS[kernel], seg.breaks, seg.h0, seg.h1, seg.h2,
                                 self.kernel_parameters(), self.kernel_work(), st.s, st.sdot, st.sddot, x, xdot,
                                 self.dt, self._curve.length, out)  # fmt: skip
         self._diagnostics = self._kernel_diagnostics(float(residual))

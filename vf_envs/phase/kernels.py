@@ -71,9 +71,9 @@ class PhaseLoop(NamedTuple):
     dt: float  #: [s] the updater's period
     length: float  #: [m] the curve's length L
     breaks: np.ndarray  #: the curve's Bézier segments
-    c0: np.ndarray
-    c1: np.ndarray
-    c2: np.ndarray
+    h0: np.ndarray
+    h1: np.ndarray
+    h2: np.ndarray
     phase: np.ndarray  #: (N_PHASE,) the state
 
 
@@ -108,10 +108,10 @@ def end_rule(phase, s, sdot, sddot, length, first):  # pragma: no cover - compil
 
 
 @kernel
-def gauss_newton_step(breaks, c0, c1, c2, s, x):  # pragma: no cover - compiled
+def gauss_newton_step(breaks, h0, h1, h2, s, x):  # pragma: no cover - compiled
     """(Δs of eq. 7, tangential error |μ'ᵀ(x - μ)|/|μ'|) at phase ``s``."""
     ev = np.empty((3, 3))
-    eval_point(breaks, c0, c1, c2, s, ev)
+    eval_point(breaks, h0, h1, h2, s, ev)
     grad = 0.0
     speed2 = 0.0
     for i in range(3):
@@ -121,7 +121,7 @@ def gauss_newton_step(breaks, c0, c1, c2, s, x):  # pragma: no cover - compiled
 
 
 @kernel
-def step(kernel, breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, dt, length, out):  # pragma: no cover
+def step(kernel, breaks, h0, h1, h2, params, work, s, sd, sdd, x, xd, dt, length, out):  # pragma: no cover
     """(s, ṡ, s̈, the jerk held) after one update from (s, ṡ, s̈) into ``out`` (4,), before the end rule; the residual.
 
     GN (``kernel`` 1): s + Δs of eq. 7 clamped to [0, L], ṡ and s̈ by
@@ -135,14 +135,14 @@ def step(kernel, breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, dt, length
     """
     out[3] = 0.0
     if kernel == 4:
-        return lqt_step(breaks, c0, c1, c2, params[K_LQT:], work, s, sd, sdd, x, xd, out)
+        return lqt_step(breaks, h0, h1, h2, params[K_LQT:], work, s, sd, sdd, x, xd, out)
     if kernel == 1:  # Gauss-Newton
-        delta, residual = gauss_newton_step(breaks, c0, c1, c2, s, x)
+        delta, residual = gauss_newton_step(breaks, h0, h1, h2, s, x)
         s_new = min(max(s + delta, 0.0), length)
         sdot = (s_new - s) / dt
     else:  # virtual mechanism
         ev = np.empty((3, 3))
-        eval_point(breaks, c0, c1, c2, s, ev)
+        eval_point(breaks, h0, h1, h2, s, ev)
         mu, d1 = ev[0], ev[1]
         k, b = params[K_STIFFNESS : K_STIFFNESS + 3], params[K_DAMPING : K_DAMPING + 3]
         sdot = np.dot(d1, k * (x - mu) + b * xd) / np.dot(d1, b * d1)
@@ -155,13 +155,13 @@ def step(kernel, breaks, c0, c1, c2, params, work, s, sd, sdd, x, xd, dt, length
 
 
 @kernel
-def advance(kernel, breaks, c0, c1, c2, params, work, phase, x, xd, dt, length):  # pragma: no cover - compiled
+def advance(kernel, breaks, h0, h1, h2, params, work, phase, x, xd, dt, length):  # pragma: no cover - compiled
     """One update of the state phase[0:3] by ``kernel`` (:func:`step`), the end rule applied; False if not finite.
 
     The residual goes to phase[P_RESIDUAL], the jerk held to phase[P_JERK].
     """
     out = np.empty(4)
-    phase[P_RESIDUAL] = step(kernel, breaks, c0, c1, c2, params, work, phase[P_S], phase[P_SD], phase[P_SDD], x, xd,
+    phase[P_RESIDUAL] = step(kernel, breaks, h0, h1, h2, params, work, phase[P_S], phase[P_SD], phase[P_SDD], x, xd,
                              dt, length, out)  # fmt: skip
     phase[P_JERK] = out[3]
     return end_rule(phase, out[0], out[1], out[2], length, P_S)
