@@ -57,3 +57,32 @@ def test_the_evaluation_is_the_bernstein_polynomial(degree):
     for u in rng.uniform(0.0, 1.0, 30):
         _kernels.bernstein_into(_kernels.horner_form(coef), 0, u, out, 0)
         np.testing.assert_allclose(out[0], poly(u), rtol=1e-9, atol=1e-9 * np.abs(coef).max())
+
+
+def test_the_search_from_a_neighbouring_segment_finds_the_same_point():
+    """eval_point_near (the LQT's window: each stage starts from the previous one's segment) = eval_point, whatever
+    the hint -- the right segment, a neighbour, a far one, none -- and outside [0, L] (the tangent extension)."""
+    import numba
+
+    from vf_envs.curves import library
+
+    @numba.njit
+    def near(breaks, h0, h1, h2, s, j):
+        out = np.empty((3, 3))
+        j = _kernels.eval_point_near(breaks, h0, h1, h2, s, out, j)
+        return out, j
+
+    curve = library.make_curve("monitor_path")
+    seg = curve.segments
+    rng = np.random.default_rng(3)
+    m = seg.breaks.shape[0] - 1
+    s_all = np.r_[-0.01, 0.0, seg.breaks[1:4], curve.length, curve.length + 0.02, rng.uniform(0, curve.length, 200)]
+    want = np.empty((3, 3))
+    for s in s_all:
+        _kernels.eval_point(seg.breaks, seg.h0, seg.h1, seg.h2, s, want)
+        true_j = min(max(int(np.searchsorted(seg.breaks, s, side="right")) - 1, 0), m - 1)
+        for hint in (-1, 0, true_j, true_j - 1, true_j + 1, m - 1, m + 5):
+            got, j = near(seg.breaks, seg.h0, seg.h1, seg.h2, s, hint)
+            np.testing.assert_array_equal(got, want)
+            if 0.0 <= s <= curve.length:
+                assert j == true_j

@@ -169,3 +169,26 @@ def test_an_undeclared_kernel_name_is_refused():
 
     with pytest.raises(VFError, match=r"advance_kernel='newton' is not one of \['gn', 'lqt', 'none', 'python', 'vm'\]"):
         Claims().compiled_kernels()
+
+
+def test_the_object_api_updates_by_the_same_kernel_or_by_the_python_advance():
+    """update() of an updater with a declared compiled advance is one call of kernels.advance (the env's); one that
+    overrides ``advance`` goes through it -- both give GN's states and diagnostics exactly."""
+    from vf_envs.curves import library
+
+    curve = library.make_curve("monitor_path")
+    xs = curve.position(0.2 + 0.002 * np.arange(50)) + np.random.default_rng(4).normal(scale=0.005, size=(50, 3))
+    runs = {}
+    for name in ("gn", "test_gn_as_is", "test_gn_counted"):
+        upd = make_updater(name)
+        upd.reset(curve, 0.2)
+        GaussNewtonCounted.calls = 0
+        states = []
+        for x in xs:
+            states.append((*upd.update(x, np.full(3, 0.05)).as_array(), upd.diagnostics.residual))
+        runs[name] = np.array(states)
+        assert GaussNewtonCounted.calls == (50 if name == "test_gn_counted" else 0)
+        assert bool(upd._compiled_update()) == (name != "test_gn_counted")
+    np.testing.assert_array_equal(runs["test_gn_as_is"], runs["gn"])
+    np.testing.assert_array_equal(runs["test_gn_counted"], runs["gn"])
+    assert np.ptp(runs["gn"][:, 0]) > 0.05  # the phase moved along

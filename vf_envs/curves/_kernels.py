@@ -20,8 +20,8 @@ import numpy as np
 
 from vf_envs._numba_cache import kernel
 
-__all__ = ["NEAREST_CAP", "bernstein_into", "horner_form", "eval_many", "eval_point", "eval_point_inlined", "nearest_candidates",
-           "nearest_many", "refine_nearest"]
+__all__ = ["NEAREST_CAP", "bernstein_into", "eval_many", "eval_point", "eval_point_inlined", "eval_point_near",
+           "horner_form", "nearest_candidates", "nearest_many", "refine_nearest"]
 
 
 def horner_form(coef: np.ndarray) -> np.ndarray:
@@ -118,6 +118,44 @@ def eval_point_inlined(breaks, h0, h1, h2, s, out):  # pragma: no cover - compil
     bernstein_into(h0, j, u, out, 0)
     bernstein_into(h1, j, u, out, 1)
     bernstein_into(h2, j, u, out, 2)
+
+
+@kernel(inline="always")
+def _locate_near(breaks, s, j):  # pragma: no cover - compiled
+    """:func:`_locate` for s in [breaks[0], breaks[-1]], trying segment ``j`` and its neighbours before a search."""
+    m = breaks.shape[0] - 1
+    if not (0 <= j <= m - 1 and breaks[j] <= s < breaks[j + 1]):
+        if 0 <= j < m - 1 and breaks[j + 1] <= s < breaks[j + 2]:
+            j += 1
+        elif 0 < j <= m - 1 and breaks[j - 1] <= s < breaks[j]:
+            j -= 1
+        else:
+            return _locate(breaks, s)
+    u = (s - breaks[j]) / (breaks[j + 1] - breaks[j])
+    if u < 0.0:
+        u = 0.0
+    elif u > 1.0:
+        u = 1.0
+    return j, u
+
+
+@kernel(inline="always")
+def eval_point_near(breaks, h0, h1, h2, s, out, j):  # pragma: no cover - compiled
+    """:func:`eval_point_inlined` for a point near segment ``j`` (the previous point's): returns its segment.
+
+    The same values as :func:`eval_point` (the same segment is found, only sooner), for a sequence of
+    nearby points such as the LQT's window.
+    """
+    lo = breaks[0]
+    hi = breaks[breaks.shape[0] - 1]
+    if s < lo or s > hi:
+        eval_point_inlined(breaks, h0, h1, h2, s, out)
+        return j
+    j, u = _locate_near(breaks, s, j)
+    bernstein_into(h0, j, u, out, 0)
+    bernstein_into(h1, j, u, out, 1)
+    bernstein_into(h2, j, u, out, 2)
+    return j
 
 
 @kernel

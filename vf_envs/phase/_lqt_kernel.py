@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from vf_envs._numba_cache import kernel
-from vf_envs.curves._kernels import eval_point_inlined
+from vf_envs.curves._kernels import eval_point_near
 
 __all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "W_U", "lqt_commit",
            "lqt_parameters", "lqt_riccati_solve", "lqt_step", "work_size", "work_views"]
@@ -126,9 +126,12 @@ def lqt_commit(params, work, z0, it, du_norm, converged, cost, out):  # pragma: 
 
 
 @kernel
-def _stage_terms(breaks, h0, h1, h2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # pragma: no cover
-    """Fill W = JᵀQJ (3x3), w = JᵀQf (3,) at state z, x predicted ``lead`` s ahead; return fᵀQf."""
-    eval_point_inlined(breaks, h0, h1, h2, z[0], ev)
+def _stage_terms(breaks, h0, h1, h2, z, x, xd, lead, qp, qv, qa, ev, W, w, seg):  # pragma: no cover
+    """Fill W = JᵀQJ (3x3), w = JᵀQf (3,) at state z, x predicted ``lead`` s ahead; return (fᵀQf, μ's segment).
+
+    ``seg``: the curve segment of the previous stage, where the search for this one's starts.
+    """
+    seg = eval_point_near(breaks, h0, h1, h2, z[0], ev, seg)
     sd = z[1]
     sdd = z[2]
     w00 = 0.0
@@ -160,7 +163,7 @@ def _stage_terms(breaks, h0, h1, h2, z, x, xd, lead, qp, qv, qa, ev, W, w):  # p
     w[0] = g0
     w[1] = g1
     w[2] = qa * sdd
-    return cost
+    return cost, seg
 
 
 @kernel
@@ -205,8 +208,10 @@ def lqt_riccati_solve(
                 Z[k + 1, i] = acc
         # Quadratic model of every stage (14).
         cost = 0.0
+        seg = -1
         for k in range(T):
-            cost += _stage_terms(breaks, h0, h1, h2, Z[k], x, xd, k * h, qp, qv, qa, ev, Ws[k], ws[k])
+            c, seg = _stage_terms(breaks, h0, h1, h2, Z[k], x, xd, k * h, qp, qv, qa, ev, Ws[k], ws[k], seg)
+            cost += c
         for k in range(T - 1):
             cost += r * u[k] * u[k]
         # Backward Riccati recursion of the linearised problem (15).

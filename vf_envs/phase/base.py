@@ -108,6 +108,9 @@ class PhaseUpdater(abc.ABC):
         self._state: PhaseState | None = None
         self._diagnostics = Diagnostics()
         self._loop: kernels.PhaseLoop | None = None
+        self._compiled: tuple | None = None  # the declared compiled update, found at the first update after reset
+        self._compiled_state: PhaseState | None = None  # the state that update left in its phase array
+        self._pending_residual = 0.0  # the residual of a compiled update whose diagnostics are not made yet
 
     # ---------------------------------------------------------------- public
     @property
@@ -130,6 +133,8 @@ class PhaseUpdater(abc.ABC):
     @property
     def diagnostics(self) -> Diagnostics:
         """Iterations, residual and convergence of the last update."""
+        if self._diagnostics is None:  # a compiled update's, made on first use
+            self._diagnostics = self._kernel_diagnostics(float(self._pending_residual))
         return self._diagnostics
 
     def reset(self, curve: Curve, s0: float) -> PhaseState:
@@ -143,6 +148,7 @@ class PhaseUpdater(abc.ABC):
         self._state = PhaseState(s0, 0.0, 0.0)
         self._diagnostics = Diagnostics()
         self._loop = None
+        self._compiled = None
         self.prepare(curve, s0)
         return self._state
 
@@ -160,10 +166,48 @@ class PhaseUpdater(abc.ABC):
         return self._update_trusted(_measurement("x", x), _measurement("xdot", xdot))
 
     def _update_trusted(self, x: np.ndarray, xdot: np.ndarray) -> PhaseState:
-        """:meth:`update` without the input checks (x, ẋ: finite (3,) float arrays the caller will not modify)."""
-        s, sdot, sddot = self.advance(x, xdot)
-        self._state = self._clamped(s, sdot, sddot)
+        """:meth:`update` without the input checks (x, ẋ: finite (3,) float arrays the caller will not modify).
+
+        An updater whose :meth:`advance` is a declared compiled kernel is updated by that kernel with the end
+        rule in one call, :func:`vf_envs.phase.kernels.advance`, as the env's loop updates it (``advance`` and
+        :meth:`_clamped` compute the same in two calls); any other by :meth:`advance`, then the end rule.
+        """
+        compiled = self._compiled_update()
+        if not compiled:
+            s, sdot, sddot = self.advance(x, xdot)
+            self._state = self._clamped(s, sdot, sddot)
+            return self._state
+        kernel, params, work, breaks, h0, h1, h2, phase, dt, length = compiled
+        st = self._state
+        if st is not self._compiled_state:  # the state changed since this path's last update (or there was none)
+            phase[kernels.P_S], phase[kernels.P_SD], phase[kernels.P_SDD] = st.s, st.sdot, st.sddot
+        finite = kernels.advance(kernel, breaks, h0, h1, h2, params, work, phase, x, xdot, dt, length)
+        self._diagnostics = None  # made from the work array and the residual when asked for (below)
+        self._pending_residual = phase[kernels.P_RESIDUAL]
+        if not finite:
+            self._compiled_state = None
+            raise FloatingPointError(f"updater {self.name!r} produced a non-finite state from {st}")
+        self._state = self._compiled_state = PhaseState(*phase[: kernels.P_SDD + 1].tolist())
         return self._state
+
+    def _compiled_update(self) -> tuple:
+        """(kernel, params, work, the curve's arrays, a phase array) of the declared compiled ``advance``, or ().
+
+        Found once per :meth:`reset`: the declarations (:meth:`compiled_kernels`) and the parameters hold for
+        the episode.
+        """
+        if self._compiled is None:
+            try:
+                advance = self.compiled_kernels()[0]
+            except VFError:  # a declaration the loop refuses; update() still runs the Python
+                advance = kernels.ADVANCE_KERNELS["python"]
+            compiled: tuple = ()
+            if advance not in (kernels.ADVANCE_KERNELS["python"], kernels.ADVANCE_KERNELS["none"]):
+                seg = self._curve.segments
+                compiled = (advance, self.kernel_parameters(), self.kernel_work(), seg.breaks, seg.h0, seg.h1, seg.h2,
+                            np.zeros(kernels.N_PHASE), float(self.dt), float(self._curve.length))  # fmt: skip
+            self._compiled, self._compiled_state = compiled, None
+        return self._compiled
 
     # ------------------------------------------------------- the env's loop
     def loop_state(self) -> kernels.PhaseLoop:
@@ -324,7 +368,8 @@ def _measurement(name: str, value: Any) -> np.ndarray:
         raise VFError(f"{name} must be a (3,) array of numbers, got {value!r}") from exc
     if arr.shape != (3,):
         raise VFError(f"{name} must have shape (3,), got shape {arr.shape}")
-    # The sum is finite for any finite input but the huge; test exactly only then.
-    if not math.isfinite(arr[0] + arr[1] + arr[2]) and not np.isfinite(arr).all():
+    # The sum is finite for any finite input but the huge; test exactly only then (Python floats: fast).
+    a, b, c = arr.tolist()
+    if not math.isfinite(a + b + c) and not np.isfinite(arr).all():
         raise VFError(f"{name} must be finite, got {arr.tolist()}")
     return arr
