@@ -211,3 +211,16 @@ def test_the_commit_is_z1_and_the_shifted_warm_start(input_matrix):
     assert out[3] == u[0] == work[lk.W_JERK]
     np.testing.assert_array_equal(work[lk.W_U : lk.W_U + 5], [-1.0, 2.0, 0.5, 4.0, 4.0])
     assert (work[lk.W_ITERATIONS], work[lk.W_RESIDUAL], work[lk.W_CONVERGED], work[lk.W_COST]) == (4, 0.007, 1, 1.5)
+
+
+def test_the_riccati_kernel_takes_only_the_triple_integrators_a():
+    """Its recursion is written on eq. 13's structure (unit upper triangular A): another A is refused, not solved wrong."""
+    from vf_envs.phase import _lqt_kernel as lk
+    from vf_envs.phase.lqt import discrete_system
+
+    A, B = discrete_system(0.01)
+    args = (B, np.ones(3), np.ones(3), 0.01, 1e-5, 10, 1e-2, 0.0, 50)
+    assert lk.lqt_parameters(A, *args)[lk.L_A : lk.L_A + 9].tolist() == A.ravel().tolist()
+    for bad in (A + np.tril(np.full((3, 3), 1e-3), -1), 0.5 * A, np.eye(2)):
+        with pytest.raises(VFError, match="unit upper triangular"):
+            lk.lqt_parameters(bad, *args)

@@ -28,6 +28,7 @@ import numpy as np
 
 from vf_envs._numba_cache import kernel
 from vf_envs.curves._kernels import eval_point_near
+from vf_envs.errors import VFError
 
 __all__ = ["N_LQT_PARAMS", "W_COST", "W_CONVERGED", "W_ITERATIONS", "W_JERK", "W_RESIDUAL", "W_U", "lqt_commit",
            "lqt_parameters", "lqt_riccati_solve", "lqt_step", "work_size", "work_views"]
@@ -45,8 +46,11 @@ W_U = _W_HEAD
 
 def lqt_parameters(A, B, qp, qv, qa, r, max_iter, tol, lead, horizon) -> np.ndarray:
     """The parameter array of :func:`lqt_step` (the ``L_*`` layout)."""
+    A = np.asarray(A, dtype=np.float64)
+    if A.shape != (3, 3) or not (np.diag(A) == 1.0).all() or np.tril(A, -1).any():
+        raise VFError(f"the LQT's A must be the triple integrator's, unit upper triangular (eq. 13), got {A.tolist()}")
     p = np.zeros(N_LQT_PARAMS)
-    p[L_A : L_A + 9] = np.asarray(A, dtype=np.float64).reshape(9)
+    p[L_A : L_A + 9] = A.reshape(9)
     p[L_B : L_B + 3] = B
     p[L_QP : L_QP + 3] = qp
     p[L_QV : L_QV + 3] = qv
@@ -182,15 +186,8 @@ def lqt_riccati_solve(
     """
     T = u.shape[0] + 1
     ev = np.empty((3, 3))
-    P = np.empty((3, 3))
-    PA = np.empty((3, 3))
-    Pn = np.empty((3, 3))
-    p = np.empty(3)
-    pn = np.empty(3)
-    PB = np.empty(3)
-    Quz = np.empty(3)
-    dz = np.empty(3)
-    dz_next = np.empty(3)
+    a01, a02, a12 = A[0, 1], A[0, 2], A[1, 2]  # eq. 13's A: unit upper triangular (lqt_parameters checks it)
+    b0, b1, b2 = B[0], B[1], B[2]
     du_norm = math.inf
     cost = 0.0
     it = 0
@@ -201,11 +198,9 @@ def lqt_riccati_solve(
         for i in range(3):
             Z[0, i] = z0[i]
         for k in range(T - 1):
-            for i in range(3):
-                acc = B[i] * u[k]
-                for j in range(3):
-                    acc += A[i, j] * Z[k, j]
-                Z[k + 1, i] = acc
+            Z[k + 1, 0] = Z[k, 0] + a01 * Z[k, 1] + a02 * Z[k, 2] + b0 * u[k]
+            Z[k + 1, 1] = Z[k, 1] + a12 * Z[k, 2] + b1 * u[k]
+            Z[k + 1, 2] = Z[k, 2] + b2 * u[k]
         # Quadratic model of every stage (14).
         cost = 0.0
         seg = -1
@@ -214,66 +209,51 @@ def lqt_riccati_solve(
             cost += c
         for k in range(T - 1):
             cost += r * u[k] * u[k]
-        # Backward Riccati recursion of the linearised problem (15).
-        for i in range(3):
-            p[i] = ws[T - 1, i]
-            for j in range(3):
-                P[i, j] = Ws[T - 1, i, j]
+        # Backward Riccati recursion of the linearised problem (15), on the structure of eq. 13's A (unit upper
+        # triangular: a01 = a12 = Δt, a02 = Δt²/2) and of P (symmetric: its upper triangle).
+        p0, p1, p2 = ws[T - 1, 0], ws[T - 1, 1], ws[T - 1, 2]
+        p00, p01, p02 = Ws[T - 1, 0, 0], Ws[T - 1, 0, 1], Ws[T - 1, 0, 2]
+        p11, p12, p22 = Ws[T - 1, 1, 1], Ws[T - 1, 1, 2], Ws[T - 1, 2, 2]
         for k in range(T - 2, -1, -1):
-            for i in range(3):
-                acc = 0.0
-                for j in range(3):
-                    acc += P[i, j] * B[j]
-                PB[i] = acc
-                for j in range(3):
-                    acc = 0.0
-                    for m in range(3):
-                        acc += P[i, m] * A[m, j]
-                    PA[i, j] = acc
-            quu = r
-            qu = r * u[k]
-            for i in range(3):
-                quu += B[i] * PB[i]
-                qu += B[i] * p[i]
-            for j in range(3):
-                acc = 0.0
-                for i in range(3):
-                    acc += B[i] * PA[i, j]
-                Quz[j] = acc
-            for j in range(3):
-                K[k, j] = -Quz[j] / quu
-            kff[k] = -qu / quu
-            for i in range(3):
-                acc = ws[k, i]
-                for m in range(3):
-                    acc += A[m, i] * p[m]
-                pn[i] = acc - Quz[i] * qu / quu
-                for j in range(3):
-                    acc = Ws[k, i, j]
-                    for m in range(3):
-                        acc += A[m, i] * PA[m, j]
-                    Pn[i, j] = acc - Quz[i] * Quz[j] / quu
-            for i in range(3):
-                p[i] = pn[i]
-                for j in range(3):
-                    P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+            pb0 = p00 * b0 + p01 * b1 + p02 * b2  # P B
+            pb1 = p01 * b0 + p11 * b1 + p12 * b2
+            pb2 = p02 * b0 + p12 * b1 + p22 * b2
+            quu = r + b0 * pb0 + b1 * pb1 + b2 * pb2
+            qu = r * u[k] + b0 * p0 + b1 * p1 + b2 * p2
+            q0 = pb0  # Quz = Bᵀ P A = (Aᵀ P B)ᵀ
+            q1 = a01 * pb0 + pb1
+            q2 = a02 * pb0 + a12 * pb1 + pb2
+            inv = 1.0 / quu
+            K[k, 0] = -q0 * inv
+            K[k, 1] = -q1 * inv
+            K[k, 2] = -q2 * inv
+            kff[k] = -qu * inv
+            g = qu * inv
+            n0 = ws[k, 0] + p0 - q0 * g  # p <- w + Aᵀ p - Quz qu / quu
+            n1 = ws[k, 1] + a01 * p0 + p1 - q1 * g
+            n2 = ws[k, 2] + a02 * p0 + a12 * p1 + p2 - q2 * g
+            p0, p1, p2 = n0, n1, n2
+            m01 = a01 * p00 + p01  # M = P A (its first column is P's)
+            m02 = a02 * p00 + a12 * p01 + p02
+            m11 = a01 * p01 + p11
+            m12 = a02 * p01 + a12 * p11 + p12
+            m22 = a02 * p02 + a12 * p12 + p22
+            s11 = a01 * m01 + m11  # Aᵀ P A = Aᵀ M, symmetric
+            s12 = a01 * m02 + m12
+            s22 = a02 * m02 + a12 * m12 + m22
+            # P <- W + Aᵀ P A - Quz Quzᵀ / quu
+            p00, p01, p02 = (Ws[k, 0, 0] + p00 - q0 * q0 * inv, Ws[k, 0, 1] + m01 - q0 * q1 * inv,
+                             Ws[k, 0, 2] + m02 - q0 * q2 * inv)
+            p11, p12, p22 = (Ws[k, 1, 1] + s11 - q1 * q1 * inv, Ws[k, 1, 2] + s12 - q1 * q2 * inv,
+                             Ws[k, 2, 2] + s22 - q2 * q2 * inv)
         # Forward pass: Δu_k = kff_k + K_k Δz_k, Δz_0 = 0 (the state is fixed).
-        for i in range(3):
-            dz[i] = 0.0
+        d0 = d1 = d2 = 0.0
         norm2 = 0.0
         for k in range(T - 1):
-            du = kff[k]
-            for j in range(3):
-                du += K[k, j] * dz[j]
+            du = kff[k] + K[k, 0] * d0 + K[k, 1] * d1 + K[k, 2] * d2
             u[k] += du
             norm2 += du * du
-            for i in range(3):
-                acc = B[i] * du
-                for j in range(3):
-                    acc += A[i, j] * dz[j]
-                dz_next[i] = acc
-            for i in range(3):
-                dz[i] = dz_next[i]
+            d0, d1, d2 = d0 + a01 * d1 + a02 * d2 + b0 * du, d1 + a12 * d2 + b1 * du, d2 + b2 * du
         du_norm = math.sqrt(norm2)
         if du_norm < tol:
             converged = True
