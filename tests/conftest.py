@@ -62,3 +62,12 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
         terminalreporter.section(f"{NO_SKIPS}=1: skipped tests fail the session")
         for line in _skipped:
             terminalreporter.write_line(line)
+
+
+#: The slow tier's longest tests (the soak: about 10 min; the kernel mutants: a compile each), started first so that
+#: parallel workers (``-n auto``) finish together instead of one starting the soak when the others are done.
+LONGEST_FIRST = ("tests/test_soak.py", "tests/phase/test_kernel_mutants.py")
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    items.sort(key=lambda item: not item.nodeid.startswith(LONGEST_FIRST))  # stable: the rest keep their order

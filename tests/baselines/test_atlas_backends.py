@@ -13,7 +13,7 @@ import pytest
 from baselines.experiments import atlas
 
 pytest.importorskip("ray")
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ray")]  # one local Ray instance at a time
 
 #: Two cells x one run each: GN following the target for 2 s, relative and static admittance.
 ARGS = ["--axis", "admittance_form=relative,static", "--seeds", "0", "--users", "1", "--duration", "2", "--tasks",

@@ -52,6 +52,7 @@ def test_kill_9_of_vf_train_leaves_no_subprocess_env_alive_after_5_s(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("ray")  # one local Ray instance at a time
 def test_kill_9_of_vf_atlas_on_a_local_ray_instance_leaves_nothing_alive_after_5_s(tmp_path):
     """Ray's own node agents would linger up to 60 s (a report to the dead GCS); baselines._reaper kills them."""
     pytest.importorskip("ray")

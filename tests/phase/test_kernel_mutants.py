@@ -69,7 +69,7 @@ def _failures(project: Path) -> set[str]:
     failed = set()
     for group, tests in (("object", OBJECT_TESTS), ("env", ENV_TESTS)):
         junit = project / f"junit-{group}.xml"
-        run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-k", "not v0",
+        run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-n", "0", "-p", "no:cacheprovider", "-k", "not v0",
                               f"--junitxml={junit}", *tests], cwd=project, env=env, capture_output=True, text=True,
                              timeout=1800)  # fmt: skip
         assert run.returncode in (0, 1), (f"the {group} tests did not run (exit {run.returncode}): "
@@ -99,6 +99,7 @@ def mutant_failures(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("mutants")  # one worker runs the module's fixture (it runs two mutants at a time itself)
 @pytest.mark.parametrize("name", [m[0] for m in MUTANTS])
 def test_a_kernel_mutant_fails_through_both_paths(mutant_failures, name):
     failed = mutant_failures[name]
