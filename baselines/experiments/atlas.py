@@ -50,7 +50,7 @@ from baselines.experiments.findings import FINDINGS, evaluate, interval_text
 from baselines.experiments.protocol import SETTINGS, Protocol
 from baselines.profiles import sample_population
 from vf_envs import VFError
-from vf_envs._io import atomic_write
+from vf_envs._io import atomic_write, check_regular_file
 
 __all__ = ["AXES", "DEFAULT_AXES", "Cell", "load_grid", "parse_axis", "plan", "summarize_atlas", "write_atlas"]
 
@@ -102,33 +102,91 @@ def _check_axis(name: Any, values: Any) -> tuple[str, tuple[str, ...]]:
         raise VFError(f"axis {name} needs at least one value from {', '.join(allowed)}")
     bad = [v for v in values if not isinstance(v, str) or v not in allowed]
     if bad:
-        raise VFError(f"axis {name}: unknown value(s) {', '.join(map(repr, bad))}; allowed: {', '.join(allowed)}")
+        shown = ", ".join(_short(repr(v))[:40] for v in bad[:5]) + (f" and {len(bad) - 5} more" if len(bad) > 5 else "")
+        raise VFError(f"axis {name}: unknown value(s) {shown}; allowed: {', '.join(allowed)}")
     if len(set(values)) != len(values):
-        raise VFError(f"axis {name} repeats a value: {', '.join(values)}")
+        raise VFError(f"axis {name} repeats a value: {_short(', '.join(values))}")
     return name, tuple(values)
 
 
+#: [bytes] the largest grid file read (a grid of every axis and value is about 1 kB).
+MAX_GRID_BYTES = 1 << 16
+#: The longest problem text of a grid file quoted in an error.
+_QUOTE = 120
+
+
+def _short(text: Any) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= _QUOTE else text[: _QUOTE - 3] + "..."
+
+
+def _json_object(pairs: list) -> dict:
+    keys = [k for k, _ in pairs]
+    repeated = sorted({k for k in keys if keys.count(k) > 1})
+    if repeated:
+        raise ValueError(f"key {_short(repeated[0])!r} is given twice")
+    return dict(pairs)
+
+
+def _yaml_loader():
+    """PyYAML's safe loader without aliases (a 250-byte alias bomb would expand without end) and duplicate keys."""
+    import yaml
+
+    class GridLoader(yaml.SafeLoader):
+        def compose_node(self, parent, index):  # noqa: D102
+            if self.check_event(yaml.events.AliasEvent):
+                mark = self.peek_event().start_mark
+                raise yaml.composer.ComposerError(None, None, "an alias (*name): aliases are not accepted", mark)
+            return super().compose_node(parent, index)
+
+        def construct_mapping(self, node, deep=False):  # noqa: D102
+            seen = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(None, None, f"key {_short(key)!r} is given twice",
+                                                            key_node.start_mark)  # fmt: skip
+                seen.add(key)
+            return super().construct_mapping(node, deep=deep)
+
+    return GridLoader
+
+
 def load_grid(path: str | Path) -> dict[str, tuple[str, ...]]:
-    """Axes from a JSON (or, with PyYAML installed, YAML) file: ``{"axes": {name: [values]}}`` or ``{name: [values]}``."""
+    """Axes from a JSON (or, with PyYAML installed, YAML) file: ``{"axes": {name: [values]}}`` or ``{name: [values]}``.
+
+    The file is checked before it is read (a regular file of at most :data:`MAX_GRID_BYTES`); duplicate keys,
+    YAML aliases and numbers beyond Python's integer limits are refused; an error names the file, the line
+    and the kind of problem, and quotes nothing more of it.
+    """
     path = Path(path)
+    check_regular_file(path, MAX_GRID_BYTES)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise VFError(f"cannot read the grid file {str(path)!r}: {exc}") from exc
+        raise VFError(f"cannot read the grid file {str(path)!r}: {_short(exc)}") from exc
     if path.suffix.lower() in (".yaml", ".yml"):
         try:
             import yaml
         except ImportError as exc:
             raise VFError(f"{path}: reading YAML needs PyYAML (pip install pyyaml), or write the grid as JSON") from exc
         try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise VFError(f"{path}: not valid YAML ({exc})") from exc
+            data = yaml.load(text, Loader=_yaml_loader())  # noqa: S506 - a safe loader, with less
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            where = f"line {mark.line + 1}: " if mark is not None else ""
+            raise VFError(f"{path}: not valid YAML ({where}{_short(exc.problem or exc.context)})") from None
+        except (yaml.YAMLError, ValueError, RecursionError) as exc:
+            raise VFError(f"{path}: not valid YAML ({_short(type(exc).__name__)})") from None
     else:
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_json_object)
         except json.JSONDecodeError as exc:
-            raise VFError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from exc
+            raise VFError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        except ValueError as exc:  # a key given twice, an integer of more digits than Python converts
+            raise VFError(f"{path}: not a grid ({_short(exc)})") from None
+        except RecursionError:
+            raise VFError(f"{path}: not a grid (nested too deeply)") from None
     if isinstance(data, dict) and set(data) == {"axes"}:
         data = data["axes"]
     if not isinstance(data, dict) or not data:

@@ -38,11 +38,11 @@ import numpy as np
 import vf_envs  # noqa: F401  (registers the env ids)
 from baselines import _reaper
 from baselines._common import deliver_ctrl_c_from_callbacks, die_with_parent
-from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, SETTINGS, RunSpec, task_has_goal
+from baselines.experiments.protocol import CURVE_SETS, MAX_DURATION, PAPER_TASKS, SETTINGS, RunSpec, task_has_goal
 from baselines.profiles import sample_population
 from baselines.scripted import make_scripted_operator
 from vf_envs import VFError
-from vf_envs._io import atomic_write, json_safe
+from vf_envs._io import atomic_write, check_regular_file, json_safe
 from vf_envs.curves import library
 from vf_envs.envs.task_metrics import DSJ_WINDOW, NEAR_EDS, NEAR_RADII_MM, REACHED, reach_minima  # re-exported
 from vf_envs.envs.tasks import make_task
@@ -55,6 +55,11 @@ __all__ = ["DSJ_WINDOW", "LOG_FIELDS", "NEAR_EDS", "ROW_KEYS", "check_run", "NEA
 
 #: Signals kept in a run's log (per physics tick).
 LOG_FIELDS = ("time", "x", "x_true", "force", "hand_force", "s", "sdot", "sddot", "mu", "mu_hat", "target")
+#: [bytes] the most a run's log may hold, compressed or not: the longest run (MAX_DURATION) at the 1 ms
+#: control tick, every field as float64, with a tenth to spare; a row (its .json) holds at most MAX_ROW_BYTES.
+MAX_LOG_BYTES = int(1.1 * MAX_DURATION / 0.001 * 8 * sum(1 if k in ("time", "s", "sdot", "sddot") else 3
+                                                         for k in LOG_FIELDS))  # fmt: skip
+MAX_ROW_BYTES = 1 << 20
 _EXACT_FIELDS = ("time", "x", "x_true", "s", "sdot", "sddot")
 
 
@@ -245,8 +250,11 @@ def check_run(row_path: Path) -> tuple[dict[str, Any] | None, str]:
     length, and the checksum stored in the row matches the log and the row.
     """
     try:
+        check_regular_file(row_path, MAX_ROW_BYTES)  # before reading: a FIFO would block, /dev/zero never end
         row = json.loads(row_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except VFError as exc:
+        return None, f"the row: {exc}"
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         return None, f"the row is not readable JSON ({type(exc).__name__})"
     if not isinstance(row, dict):
         return None, "the row is not a JSON object"
@@ -257,12 +265,19 @@ def check_run(row_path: Path) -> tuple[dict[str, Any] | None, str]:
         return None, f"the row names run {row['run_id']!r}"
     log_path = row_path.with_suffix(".npz")
     try:
+        check_regular_file(log_path, MAX_LOG_BYTES)
         data = log_path.read_bytes()
+    except VFError as exc:
+        return None, "its log is missing" if not log_path.exists() and not log_path.is_symlink() else f"its log: {exc}"
     except OSError:
         return None, "its log is missing"
     if row["checksum"] != _checksum(data, row):
         return None, "the checksum does not match (the row or its log changed after the run)"
     try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:  # the sizes its members declare, before inflating them
+            declared = sum(archive.getinfo(f"{k}.npy").file_size for k in LOG_FIELDS)
+        if declared > MAX_LOG_BYTES:
+            return None, f"its log declares {declared} bytes of data, more than the {MAX_LOG_BYTES} a run can have"
         with np.load(io.BytesIO(data), allow_pickle=False) as log:
             arrays = {k: log[k] for k in LOG_FIELDS}
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:

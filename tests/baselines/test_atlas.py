@@ -183,3 +183,40 @@ def test_reference_is_the_former_name_of_the_admittance_form_axis(tmp_path):
     grid.write_text(json.dumps({"reference": ["static"], "admittance_form": ["relative"]}))
     with pytest.warns(FutureWarning), pytest.raises(VFError, match="axis admittance_form is given twice"):
         load_grid(grid)
+
+
+YAML_BOMB = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
+
+
+@pytest.mark.parametrize("name, text, match", [
+    ("bomb.yaml", YAML_BOMB, r"not valid YAML \(line 2: an alias \(\*name\): aliases are not accepted\)"),
+    ("dup.yaml", "admittance_form: [static]\nadmittance_form: [relative]\n", r"line 2: key 'admittance_form' is given twice"),
+    ("dup.json", '{"admittance_form": ["static"], "admittance_form": ["relative"]}', "key 'admittance_form' is given twice"),
+    ("digits.json", '{"admittance_form": [' + "9" * 5000 + "]}", "not a grid"),
+    ("deep.json", "[" * 100_000 + "]" * 100_000, "more than the 65536 allowed"),
+    ("deep2.json", "[" * 30_000 + "]" * 30_000, r"not a grid \(nested too deeply\)|must map axis names"),
+    ("many.json", json.dumps({"admittance_form": [f"v{i}" for i in range(5000)]}), r"unknown value\(s\) .* and 4995 more"),
+])
+def test_a_hostile_grid_is_one_short_line(tmp_path, name, text, match):
+    """Aliases, duplicate keys, huge numbers, deep nesting, 10⁴ values: a VFError of one bounded line, at once."""
+    pytest.importorskip("yaml")
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(VFError, match=match) as info:
+        load_grid(path)
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 400, message
+
+
+def test_a_grid_that_is_not_a_regular_file_is_refused_without_reading_it(tmp_path):
+    import os
+
+    fifo = tmp_path / "grid.json"
+    os.mkfifo(fifo)  # a read would block for ever
+    with pytest.raises(VFError, match="is not a regular file"):
+        load_grid(fifo)
+    with pytest.raises(VFError, match="is not a regular file"):
+        load_grid("/dev/zero")  # a read would never end
+    with pytest.raises(VFError, match="is not a regular file"):
+        load_grid(tmp_path)

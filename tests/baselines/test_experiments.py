@@ -310,3 +310,36 @@ def test_reaching_goal_concerns_the_tasks_with_a_goal():
     assert "osculating" in RunSpec("center_reaching", "gn", reaching_goal="osculating", **base).run_id
     tf = RunSpec("target_following", "gn", reaching_goal="osculating", **base)
     assert "osculating" not in tf.run_id and tf.canonical().reaching_goal == "equidistant"
+
+
+@pytest.mark.parametrize("part, make", [
+    ("json", "fifo"), ("npz", "fifo"), ("json", "dev_zero"), ("npz", "dev_zero"), ("npz", "directory"),
+])
+def test_a_run_file_that_is_not_a_regular_file_is_damaged_not_read(tmp_path, part, make):
+    """A FIFO would block the read for ever, /dev/zero never end it: each is a damaged run, found at once by stat."""
+    import os
+    import time
+
+    from baselines.experiments.runner import check_run
+
+    spec = _tiny_specs()[0]
+    run_sweep([spec], tmp_path, 0, workers=1, progress=False)
+    path = tmp_path / "runs" / f"{spec.run_id}.{part}"
+    path.unlink()
+    {"fifo": os.mkfifo, "dev_zero": lambda p: os.symlink("/dev/zero", p), "directory": os.mkdir}[make](path)
+    start = time.monotonic()
+    row, problem = check_run(tmp_path / "runs" / f"{spec.run_id}.json")
+    assert row is None and "is not a regular file" in problem and time.monotonic() - start < 5.0, problem
+    assert load_results(tmp_path) == []
+
+
+def test_a_log_that_declares_more_data_than_a_run_can_have_is_not_inflated(tmp_path, monkeypatch):
+    from baselines.experiments import runner
+
+    spec = _tiny_specs()[0]
+    run_sweep([spec], tmp_path, 0, workers=1, progress=False)
+    row_path = tmp_path / "runs" / f"{spec.run_id}.json"
+    assert runner.check_run(row_path)[0] is not None
+    monkeypatch.setattr(runner, "MAX_LOG_BYTES", 10_000)  # the 0.6 s log holds ~120 kB: as if it were a bomb
+    row, problem = runner.check_run(row_path)
+    assert row is None and "more than the 10000" in problem, problem
