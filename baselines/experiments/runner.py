@@ -350,8 +350,14 @@ def warm_up(pending: Sequence[RunSpec], population_seed: int | None, n_users: in
     start = time.perf_counter()
     for k, spec in enumerate(items):
         t0 = time.perf_counter()
-        execute_run(dataclasses.replace(spec, duration=WARM_UP_SECONDS), _population_seed(spec, population_seed),
-                    n_users)  # fmt: skip
+        try:
+            execute_run(dataclasses.replace(spec, duration=WARM_UP_SECONDS), _population_seed(spec, population_seed),
+                        n_users)  # fmt: skip
+        except Exception as exc:  # the run itself fails the same way, and is reported with the others' failures
+            _log.warning("warm-up of %s / %s / %s failed (%s: %s); its runs will say so",
+                         spec.task, spec.updater, spec.operator, type(exc).__name__, str(exc).splitlines()[0][:200]
+                         if str(exc) else "")  # fmt: skip
+            continue
         if k == 0 and time.perf_counter() - t0 < WARM_CACHE_SECONDS:
             break
     if progress:

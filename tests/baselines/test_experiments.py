@@ -343,3 +343,24 @@ def test_a_log_that_declares_more_data_than_a_run_can_have_is_not_inflated(tmp_p
     monkeypatch.setattr(runner, "MAX_LOG_BYTES", 10_000)  # the 0.6 s log holds ~120 kB: as if it were a bomb
     row, problem = runner.check_run(row_path)
     assert row is None and "more than the 10000" in problem, problem
+
+
+def test_an_updater_that_fails_in_the_warm_up_is_reported_with_the_runs_not_as_a_traceback(monkeypatch, caplog, tmp_path):
+    """A NaN from an updater of one's own: the warm-up says so in one line, and the sweep collects the runs' errors."""
+    import logging
+
+    from vf_envs.phase import registry
+    from vf_envs.phase.gauss_newton import GaussNewtonUpdater
+
+    class Diverges(GaussNewtonUpdater):
+        def advance(self, x, xdot):
+            return float("nan"), 0.0, 0.0
+
+    monkeypatch.setitem(registry._REGISTRY, "test_diverges", Diverges)
+    Diverges.name = "test_diverges"
+    spec = RunSpec("target_following", "test_diverges", 0, "dominant", 0, 0, 0.6)
+    with caplog.at_level(logging.WARNING), pytest.raises(RuntimeError, match="test_diverges") as info:
+        run_sweep([spec], tmp_path, 0, workers=1, progress=False)
+    assert any("warm-up of target_following / test_diverges / scripted failed (FloatingPointError" in r.getMessage()
+               for r in caplog.records), [r.getMessage() for r in caplog.records]  # fmt: skip
+    assert "non-finite" in str(info.value)
