@@ -45,7 +45,10 @@ def main(argv: list[str] | None = None) -> int:
                    f"(i mod k)-th (default {DEFAULT_UPDATERS}: the policy serves every updater it is compared on)")  # fmt: skip
     p.add_argument("--timesteps", type=int, required=True, help="total env steps (all envs)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--out", type=Path, required=True,
+                   help="output directory (one that holds an earlier training run is refused without --overwrite)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the training run in --out (its policy, model, evaluations, checkpoints, logs)")
     p.add_argument("--n-envs", type=int, default=None, help=f"envs (default {DEFAULT_ENVS})")
     p.add_argument("--vec-env", default="dummy", choices=VEC_ENVS,
                    help="dummy: every env in this process, their actions from one batched forward pass (default; the "
@@ -101,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         out = train(args.task, args.updater, args.timesteps, args.seed, args.out, n_envs=args.n_envs, config=config,
                     observation=sections.get("observation"), costs=sections.get("costs"),
                     loop=sections.get("human_loop"), progress_bar=not args.no_progress, vec_env=args.vec_env,
-                    command=command)  # fmt: skip
+                    command=command, overwrite=args.overwrite)  # fmt: skip
         if args.ship:
             dest = Path(__file__).resolve().parent / "policies" / args.task
             dest.mkdir(parents=True, exist_ok=True)

@@ -93,14 +93,39 @@ def _timing_callbacks(model: Any) -> tuple[Any, dict[str, float]]:
 
 #: The longest training run accepted, in environment steps (2000-4000 steps/s here: about two months).
 MAX_TIMESTEPS = 10**10
+#: What a training run writes into its directory (:func:`train`); an earlier run's are replaced only on request.
+TRAINING_OUTPUTS = ("policy.pt", "normalization.npz", "config.json", "model.zip", "learning_curve.png", "tb", "eval",
+                    "checkpoints", "monitor")  # fmt: skip
+
+
+def clear_earlier_run(out: Path, overwrite: bool) -> None:
+    """Refuse ``out`` if it holds a training run's entries (:data:`TRAINING_OUTPUTS`), or remove them (``overwrite``)."""
+    import shutil
+
+    earlier = [name for name in TRAINING_OUTPUTS if (out / name).exists() or (out / name).is_symlink()]
+    if not earlier:
+        return
+    if not overwrite:
+        raise VFError(f"{str(out)!r} holds an earlier training run ({', '.join(earlier)}): give another output "
+                      "directory, or overwrite it (vf-train --overwrite; its evaluation files are removed first)")  # fmt: skip
+    for name in earlier:
+        path = out / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
 
 
 def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, out: str | os.PathLike[str], *,
           n_envs: int | None = None,
           config: dict[str, Any] | None = None, observation: HumanObservationConfig | None = None,
           costs: MotorCosts | None = None, loop: HumanLoop | None = None, progress_bar: bool = True,
-          vec_env: str = "dummy", command: str | None = None) -> Path:  # fmt: skip
+          vec_env: str = "dummy", command: str | None = None, overwrite: bool = False) -> Path:  # fmt: skip
     """Train a PPO operator; returns the directory holding it (:data:`POLICY_FILES`, loadable by PPOOperator).
+
+    An ``out`` that holds an earlier training run (any of :data:`TRAINING_OUTPUTS`) is refused unless
+    ``overwrite``, which removes those entries first (and nothing else of ``out``): a new run beside an old
+    one's ``eval/`` files would mix both in its learning curve.
 
     Each env of training draws a user per episode (``loop``, :class:`HumanLoop`)
     and is rewarded with ``costs`` (default :func:`default_costs`);
@@ -141,7 +166,10 @@ def train(task: str, updater: str | Sequence[str], timesteps: int, seed: int, ou
     if cfg["batch_size"] > cfg["n_steps"] * n_envs:
         raise VFError(f"PPO option batch_size ({cfg['batch_size']}) cannot exceed n_steps x envs "
                       f"({cfg['n_steps']} x {n_envs})")  # fmt: skip
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**31:
+        raise VFError(f"seed must be an integer in [0, 2**31), got {seed!r}")
     out = Path(out)
+    clear_earlier_run(out, overwrite)
     (out / "monitor").mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
     # One Monitor file per env (monitor/<i>.monitor.csv): envs sharing one file would interleave their lines.

@@ -213,6 +213,7 @@ def test_a_users_directory_loads_and_acts_like_the_shipped_one(tmp_path):
      ["--task", "target_following", "--timesteps", "10", "--vec-env", "threads"],
      ["--task", "target_following", "--timesteps", "10", "--config", "/no/such.json"],
      ["--task", "target_following", "--timesteps", "1000000000000000"],
+     ["--task", "target_following", "--timesteps", "10", "--seed", "-1"],
      ["--timesteps", "10"]],  # fmt: skip
 )
 def test_vf_train_rejects_bad_arguments_with_one_line(args, tmp_path):
@@ -221,3 +222,27 @@ def test_vf_train_rejects_bad_arguments_with_one_line(args, tmp_path):
     assert proc.returncode != 0
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "error" in lines[0], proc.stderr
+
+
+def test_an_earlier_training_run_is_kept_unless_overwritten(tmp_path):
+    """vf-train --out over an earlier run is refused; --overwrite removes exactly the run's entries, nothing else."""
+    from baselines.ppo.train import TRAINING_OUTPUTS, clear_earlier_run
+
+    out = tmp_path / "run"
+    (out / "eval").mkdir(parents=True)
+    (out / "eval" / "evaluations.npz").write_bytes(b"old")
+    (out / "policy.pt").write_bytes(b"old")
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(VFError, match=r"holds an earlier training run \(policy.pt, eval\).*--overwrite"):
+        train("target_following", "gc", 256, 0, out, config=TINY, progress_bar=False)
+    assert (out / "policy.pt").read_bytes() == b"old" and (out / "eval" / "evaluations.npz").exists()
+    clear_earlier_run(out, overwrite=True)
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"] and not any((out / n).exists() for n in TRAINING_OUTPUTS)
+    clear_earlier_run(tmp_path / "absent", overwrite=False)  # nothing there: nothing to refuse
+
+
+@pytest.mark.parametrize("seed", [-1, 2**31, 1.5, True])
+def test_train_refuses_a_seed_out_of_range(tmp_path, seed):
+    with pytest.raises(VFError, match=r"seed must be an integer in \[0, 2\*\*31\)"):
+        train("target_following", "gc", 256, seed, tmp_path / "x", config=TINY, progress_bar=False)
+    assert not (tmp_path / "x").exists()  # refused before anything is written
