@@ -66,6 +66,10 @@ class ShippedDemonstration:
     fit: tuple[tuple[str, Any], ...] = ()
 
 
+#: [m] how far from the shape's end a demonstration may end (after the rest at the end): beyond it the
+#: simulated hand fell behind its target (too fast a mean_speed) and demonstrated part of the shape only.
+COVERAGE_TOLERANCE = 0.03
+
 #: The demonstrated curves of :data:`vf_envs.curves.library.DEMONSTRATED`.
 #: The user's hand leaves a smooth millimetre wobble at centimetre scale in
 #: the recording, which GCV rightly keeps as signal (κ from 0.8 to 54 1/m on
@@ -131,6 +135,11 @@ def record_demonstration(
         if terminated:
             raise VFError(f"the demonstration failed after {info['time']:.2f} s: {info['failure']}")
     rec = env.recording()
+    covered = float(np.linalg.norm(rec["x"][-1] - curve.position(curve.length)))
+    if covered > COVERAGE_TOLERANCE:  # the hand fell behind the target: a demonstration of part of the shape
+        raise VFError(f"the demonstration ends {100 * covered:.1f} cm from the end of the shape (more than "
+                      f"{100 * COVERAGE_TOLERANCE:g} cm): the simulated hand could not keep up at mean_speed="
+                      f"{mean_speed} m/s; demonstrate it slower")  # fmt: skip
     name = shape if isinstance(shape, str) else (curve.source or "curve")
     source = (f"vf-demo shape={name} user={user} population_seed={population_seed} hand={hand} seed={seed} "
               f"mean_speed={mean_speed} pause={pause}")  # fmt: skip

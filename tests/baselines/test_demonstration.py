@@ -136,6 +136,10 @@ def test_time_law_moves_at_the_mean_speed(task):
         {"pause": float("inf")},
         {"pause_at": "0.5"},
         {"pause_at": None},
+        {"mean_speed": 1e9},  # the hand demonstrated 0.089 m of the 0.305 m arc and it "succeeded"
+        {"mean_speed": 1e-9},  # a demonstration that never ends
+        {"pause": 1e9},
+        {"settle": 1e9},
     ],
     ids=repr,
 )
@@ -321,3 +325,9 @@ def test_available_curves_lists_exact_then_demonstrated():
     assert {shape for _, shape in library.DEMONSTRATED.values()} <= set(library.CURVES)
     with pytest.raises(VFError, match="demonstrated_arc"):
         library.make_curve("no_such_curve")
+
+
+def test_a_demonstration_the_hand_cannot_keep_up_with_is_refused():
+    """At 1 m/s along the 10 cm arc the simulated hand falls 18 cm behind: refused, not a demonstration of part of it."""
+    with pytest.raises(VFError, match=r"ends .* cm from the end of the shape .*could not keep up at mean_speed=1.0"):
+        record_demonstration("arc", mean_speed=1.0)

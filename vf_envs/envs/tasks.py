@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from vf_envs._validation import choice, finite_float, nonnegative_float, positive_float
+from vf_envs._validation import bounded_float, choice, finite_float, nonnegative_float, positive_float
 from vf_envs.curves import Curve, library
 from vf_envs.curves.geometry import equidistant_point
 from vf_envs.curves.synthetic import demonstration_progress
@@ -210,6 +210,11 @@ class TargetFollowingTask(Task):
         return {**task_metrics.common_metrics(log), **task_metrics.following_metrics(log, curve, dt)}
 
 
+#: [m/s] the mean speeds of a demonstration (:class:`TeachingTask`); [s] its longest pause and rest at the end.
+TEACHING_SPEED_RANGE = (1e-3, 1.0)
+MAX_TEACHING_REST = 600.0
+
+
 @dataclass(frozen=True)
 class TeachingTask(Task):
     """Kinesthetic teaching: lead the handle along a shape with gravity compensation only (paper Sec. II-A).
@@ -244,11 +249,14 @@ class TeachingTask(Task):
     success_error: float = 0.04
 
     def __post_init__(self) -> None:
-        positive_float("mean_speed", self.mean_speed)
+        bounded_float("mean_speed", self.mean_speed, *TEACHING_SPEED_RANGE,
+                      "m/s: from a slow, careful tracing to faster than a person leads a robot's handle")  # fmt: skip
         if not 0.0 < finite_float("pause_at", self.pause_at) < 1.0:
             raise VFError(f"pause_at must lie in (0, 1), got {self.pause_at}")
         for name in ("pause", "ripple", "settle", "duration"):
             nonnegative_float(name, getattr(self, name))
+        for name in ("pause", "settle"):
+            bounded_float(name, getattr(self, name), 0.0, MAX_TEACHING_REST, "s: a rest within a teaching session")
         positive_float("success_error", self.success_error)
 
     def default_curve(self) -> Curve:
