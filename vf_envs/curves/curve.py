@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from vf_envs._io import atomic_write, json_safe, read_text_lines
+from vf_envs._io import atomic_write, check_regular_file, json_safe, read_text_lines
 from vf_envs._validation import choice, integer, points_array, positive_float, real_array, times_array, vector3
 from vf_envs.curves import _kernels
 from vf_envs.curves.bases import BezierSegments
@@ -71,6 +71,38 @@ class ClosestPoint:
     distance: float
     ambiguous: bool
     candidates: tuple[float, ...]
+
+
+#: [bytes] the largest curve file read (a curve holds at most MAX_SAMPLES samples: a few MB).
+MAX_CURVE_FILE_BYTES = 64 << 20
+#: Largest polynomial degree of a stored segment (the Bernstein basis stops at 30 functions; splines are quintic).
+MAX_STORED_DEGREE = 40
+#: [m] a saved curve's samples lie on its geometry within twice its fit's largest residual plus this
+#: (0.1 mm: below any feature of a guided path; rounding is far below it) ...
+SAMPLE_TOLERANCE = 1e-4
+#: [m] ... the residual counted at most this (a fit that far from its samples fitted nothing).
+MAX_FIT_RESIDUAL = 0.05
+
+
+def _check_stored_fit(spacing, basis, n_basis, degree, breaks, c0, samples, sample_s) -> None:
+    """ValueError unless a saved curve's settings and arrays are those of a fit this package makes."""
+    if isinstance(spacing, bool) or not isinstance(spacing, (int, float)) or not 0.0 < spacing < math.inf:
+        raise ValueError(f"spacing must be a finite length > 0, got {spacing!r}")
+    if basis not in ("bernstein", "bspline"):
+        raise ValueError(f"basis must be 'bernstein' or 'bspline', got {str(basis)[:40]!r}")
+    for name, value, high in (("n_basis", n_basis, MAX_SAMPLES), ("degree", degree, MAX_STORED_DEGREE)):
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= high:
+            raise ValueError(f"{name} must be an integer in [1, {high}], got {str(value)[:40]}")
+    if c0.shape[1] != degree + 1 or breaks.shape[0] > MAX_SAMPLES + 1 or samples.shape[0] > MAX_SAMPLES:
+        raise ValueError(f"{c0.shape[0]} segments of {c0.shape[1]} control points and {samples.shape[0]} samples do "
+                         f"not fit degree {degree} and at most {MAX_SAMPLES} samples")  # fmt: skip
+    if breaks[0] != 0.0:
+        raise ValueError(f"the curve must start at s = 0, not {breaks[0]:.6g}")
+    length = float(breaks[-1])
+    if not (np.isfinite(sample_s).all() and (np.diff(sample_s) >= 0).all()):
+        raise ValueError("sample_s must be finite and non-decreasing")
+    if sample_s[0] < -SAMPLE_TOLERANCE or sample_s[-1] > length + SAMPLE_TOLERANCE:
+        raise ValueError(f"sample_s spans [{sample_s[0]:.6g}, {sample_s[-1]:.6g}] m, outside the curve's [0, {length:.6g}]")
 
 
 class Curve:
@@ -452,13 +484,22 @@ class Curve:
                 damaged (naming the file and what is wrong).
         """
         path = Path(path)
-        if not path.is_file():
+        if not path.exists() and not path.is_symlink():
             raise VFError(f"no curve file at {str(path)!r}")
+        check_regular_file(path, MAX_CURVE_FILE_BYTES)  # a FIFO or a device is refused before it is opened
+        try:
+            with zipfile.ZipFile(path) as archive:  # what the members declare, before any is inflated
+                declared = sum(info.file_size for info in archive.infolist())
+        except (OSError, zipfile.BadZipFile) as exc:
+            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from exc
+        if declared > MAX_CURVE_FILE_BYTES:
+            raise VFError(f"{str(path)!r} declares {declared} bytes of arrays, more than a curve can have "
+                          f"({MAX_CURVE_FILE_BYTES})")  # fmt: skip
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise VFError(f"{str(path)!r} is not a readable .npz file ({exc})") from exc
+            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from exc
         return cls._from_arrays(arrays, str(path))
 
     @classmethod
@@ -492,11 +533,19 @@ class Curve:
             times = arrays.get("sample_times")
             times = None if times is None else times_array(times, samples.shape[0])
             report = FitReport.from_dict(meta["fit_report"])
+            spacing, basis, n_basis, degree = meta["spacing"], meta["basis"], meta["n_basis"], meta["degree"]
+            _check_stored_fit(spacing, basis, n_basis, degree, breaks, c0, samples, sample_s)
             seg = BezierSegments.from_control_points(breaks, c0)
-            return cls(seg, samples, sample_s, float(meta["spacing"]), str(meta["basis"]), int(meta["n_basis"]),
-                       int(meta["degree"]), times, fit_report=report, source=str(meta.get("source", "")))  # fmt: skip
+            curve = cls(seg, samples, sample_s, float(spacing), basis, n_basis, degree, times, fit_report=report,
+                        source=str(meta.get("source", "")))  # fmt: skip
         except (KeyError, TypeError, ValueError) as exc:
-            raise VFError(f"{where!r}: damaged curve file ({exc})") from exc
+            raise VFError(f"{where!r}: damaged curve file ({str(exc)[:200]})") from exc
+        off = float(np.max(np.linalg.norm(curve.position(sample_s) - samples, axis=1)))
+        allowed = 2.0 * min(float(report.residual_max), MAX_FIT_RESIDUAL) + SAMPLE_TOLERANCE
+        if not off <= allowed:
+            raise VFError(f"{where!r}: damaged curve file (a stored sample lies {off:.3g} m from the stored curve at "
+                          f"its s, more than the {allowed:.3g} m its fit allows)")  # fmt: skip
+        return curve
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Export the spatial samples and the fit settings as CSV, atomically.
