@@ -77,11 +77,14 @@ class ClosestPoint:
 MAX_CURVE_FILE_BYTES = 64 << 20
 #: Largest polynomial degree of a stored segment (the Bernstein basis stops at 30 functions; splines are quintic).
 MAX_STORED_DEGREE = 40
-#: [m] a saved curve's samples lie on its geometry within twice its fit's largest residual plus this
-#: (0.1 mm: below any feature of a guided path; rounding is far below it) ...
-SAMPLE_TOLERANCE = 1e-4
-#: [m] ... the residual counted at most this (a fit that far from its samples fitted nothing).
+#: [m] a saved curve's samples lie on its geometry within three times its fit's largest residual (the fit's
+#: points are bins of the recording; a sample, one recorded point, is noisier: 2.6x the residual on the log
+#: of docs/guides/demonstration.md) plus its spacing Δ, the scale it resolves; each counted at most
+#: MAX_FIT_RESIDUAL (a fit that far from its samples fitted nothing). Far looser than rounding, far tighter
+#: than a file with another curve's samples or arrays.
 MAX_FIT_RESIDUAL = 0.05
+#: [m] how far outside [0, L] a stored sample's s may lie (rounding of the arc-length coordinates).
+SAMPLE_TOLERANCE = 1e-4
 
 
 def _check_stored_fit(spacing, basis, n_basis, degree, breaks, c0, samples, sample_s) -> None:
@@ -541,7 +544,7 @@ class Curve:
         except (KeyError, TypeError, ValueError) as exc:
             raise VFError(f"{where!r}: damaged curve file ({str(exc)[:200]})") from exc
         off = float(np.max(np.linalg.norm(curve.position(sample_s) - samples, axis=1)))
-        allowed = 2.0 * min(float(report.residual_max), MAX_FIT_RESIDUAL) + SAMPLE_TOLERANCE
+        allowed = 3.0 * min(float(report.residual_max), MAX_FIT_RESIDUAL) + min(curve.spacing, MAX_FIT_RESIDUAL)
         if not off <= allowed:
             raise VFError(f"{where!r}: damaged curve file (a stored sample lies {off:.3g} m from the stored curve at "
                           f"its s, more than the {allowed:.3g} m its fit allows)")  # fmt: skip
