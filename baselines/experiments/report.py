@@ -54,6 +54,7 @@ import json
 import math
 import os
 import platform
+import re
 import subprocess
 from collections.abc import Sequence
 from pathlib import Path
@@ -79,8 +80,18 @@ STALE_NOTE = ("stale: a sweep into this directory started at {started} and has n
               "from the sweep before it")  # fmt: skip
 
 
+#: The temporaries of the report's own files (vf_envs._io.atomic_write: ".<name>.<random>.tmp").
+_OWN_TEMPORARY = re.compile(r"\.(report\.md|summary\.json|results\.csv|fig[0-9]+_[a-z_]+\.png)\.[A-Za-z0-9_]+\.tmp")
+
+
 def mark_stale(out: Path, started: str) -> None:
-    """Mark an existing summary.json (``"stale"``) and report.md (a first line) as not current; atomic."""
+    """Mark an existing summary.json (``"stale"``) and report.md (a first line) as not current; atomic.
+
+    The temporaries a killed report left (of its own files only) are removed first.
+    """
+    for stale in out.glob(".*.tmp"):
+        if _OWN_TEMPORARY.fullmatch(stale.name):
+            stale.unlink(missing_ok=True)
     note = STALE_NOTE.format(started=started)
     summary_path, report_path = out / "summary.json", out / "report.md"
     if summary_path.is_file():

@@ -480,6 +480,20 @@ def _ray_task(spec: RunSpec, population_seed: int, n_users: int, modules: Sequen
 
 #: The ids of this version's runs (RunSpec.run_id: "...-<duration>s-v<ENV_VERSION>[-settings]").
 _CURRENT_RUN = re.compile(rf"-[0-9.e+]+s-v{ENV_VERSION}(-|$)")
+#: The temporaries of a run's files (vf_envs._io.atomic_write: ".<run id>.<json|npz>.<random>.tmp"); any other
+#: file in runs/ is not the runner's, and it leaves it alone.
+_OWN_TEMPORARY = re.compile(r"\.[^/]+-[0-9.e+]+s-v[0-9]+[^/]*\.(json|npz)\.[A-Za-z0-9_]+\.tmp")
+
+
+def _aside(path: Path) -> Path:
+    """Move a damaged file aside as ``<name>.corrupt`` (``.corrupt.1``, ``.2``, ... if taken); return where."""
+    target = path.with_name(path.name + ".corrupt")
+    k = 0
+    while target.exists() or target.is_symlink():
+        k += 1
+        target = path.with_name(f"{path.name}.corrupt.{k}")
+    os.replace(path, target)
+    return target
 
 
 def load_results(out: str | os.PathLike[str], heal: bool = False) -> list[dict[str, Any]]:
@@ -504,8 +518,8 @@ def load_results(out: str | os.PathLike[str], heal: bool = False) -> list[dict[s
             rows.append(row)
         elif heal:
             for part in (path, path.with_suffix(".npz")):
-                if part.exists():
-                    os.replace(part, part.with_name(part.name + ".corrupt"))
+                if part.exists() or part.is_symlink():
+                    _aside(part)  # an earlier *.corrupt is kept: the next is numbered
             _log.warning("run %s was damaged (%s); moved aside as *.corrupt and redone", path.stem, problem)
     if earlier and heal:
         _log.warning("%d run(s) in %s are of an earlier version of the envs (no -v%d in their id); left as they are",
@@ -561,8 +575,9 @@ def run_sweep(
     out = Path(out)
     runs_dir = out / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
-    for stale in runs_dir.glob(".*.tmp"):  # left by an interrupted run
-        stale.unlink(missing_ok=True)
+    for stale in runs_dir.glob(".*.tmp"):  # left by an interrupted run: ours only (atomic_write's names)
+        if _OWN_TEMPORARY.fullmatch(stale.name):
+            stale.unlink(missing_ok=True)
     ids = {s.run_id for s in specs}
     if len(ids) != len(specs):
         raise VFError("duplicate runs in the sweep")

@@ -364,3 +364,33 @@ def test_an_updater_that_fails_in_the_warm_up_is_reported_with_the_runs_not_as_a
     assert any("warm-up of target_following / test_diverges / scripted failed (FloatingPointError" in r.getMessage()
                for r in caplog.records), [r.getMessage() for r in caplog.records]  # fmt: skip
     assert "non-finite" in str(info.value)
+
+
+def test_the_runner_touches_only_its_own_files_and_keeps_every_corrupt_copy(tmp_path):
+    """Another tool's files in runs/ stay as they are; a damaged run is moved aside as .corrupt, .corrupt.1, ...;
+    the runner's and the report's own temporaries of an interrupted run are removed, nobody else's."""
+    from baselines.experiments.report import mark_stale
+
+    spec = _tiny_specs()[0]
+    runs = tmp_path / "runs"
+    runs.mkdir(parents=True)
+    theirs = {"experiment_config.json": "{}", "notes.npz": "x", ".draft.tmp": "y", "data.json.corrupt": "z"}
+    for name, text in theirs.items():
+        (runs / name).write_text(text)
+    (runs / f".{spec.run_id}.json.abc123.tmp").write_text("{")  # ours, from an interrupted run
+    (tmp_path / ".fig5_center_reaching.png.k2j4.tmp").write_bytes(b"")  # the report's, from a kill -9
+    (tmp_path / ".my_plot.png.tmp").write_bytes(b"")  # not the report's
+    run_sweep([spec], tmp_path, 0, workers=1, progress=False)
+    mark_stale(tmp_path, "now")
+    for name, text in theirs.items():
+        assert (runs / name).read_text() == text, name
+    assert not (runs / f".{spec.run_id}.json.abc123.tmp").exists()
+    assert not (tmp_path / ".fig5_center_reaching.png.k2j4.tmp").exists() and (tmp_path / ".my_plot.png.tmp").exists()
+    row = runs / f"{spec.run_id}.json"
+    for _ in range(3):  # damaged three times: three copies kept
+        row.write_text("not json")
+        assert load_results(tmp_path, heal=True) == []
+        run_sweep([spec], tmp_path, 0, workers=1, progress=False)
+    kept = sorted(p.name for p in runs.glob(f"{spec.run_id}.json.corrupt*"))
+    assert kept == [f"{spec.run_id}.json.corrupt", f"{spec.run_id}.json.corrupt.1", f"{spec.run_id}.json.corrupt.2"]
+    assert all((runs / name).read_text() == "not json" for name in kept)
