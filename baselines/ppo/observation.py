@@ -10,6 +10,7 @@ import numpy as np
 
 from baselines.ppo.config import _check_fields
 from vf_envs import VFError
+from vf_envs._validation import bounded_float
 from vf_envs.envs.observation import OBS
 from vf_envs.envs.tasks import make_task
 
@@ -49,6 +50,10 @@ class HumanObservationConfig:
         if not isinstance(self.efference_copy, bool):
             raise VFError(f"efference_copy must be true or false, got {self.efference_copy!r}")
         _check_fields(self, positive=("subgoal_period",), skip=("efference_copy",))
+        for name, high, why in (("delay", 2.0, "s: a person's visuo-motor delay is 0.15-0.25 s"),
+                                ("position_noise", 0.1, "m: a person sees the handle within centimetres"),
+                                ("subgoal_period", 3600.0, "s: at most a run's length")):  # fmt: skip
+            bounded_float(name, getattr(self, name), 0.0, high, why)
 
 
 #: The tasks that train perceiving otherwise than :class:`HumanObservationConfig`'s defaults.

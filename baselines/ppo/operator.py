@@ -30,6 +30,10 @@ class PPOOperator:
     """
 
     def __init__(self, directory: str | os.PathLike[str], seed: int | None = 0, profile: Any = None) -> None:
+        if not isinstance(directory, (str, os.PathLike)):
+            raise VFError(f"the policy's directory must be a path, got {directory!r}")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise VFError(f"seed must be an integer >= 0 or None, got {seed!r}")
         directory = Path(directory)
         if not directory.is_dir():
             raise VFError(f"{directory} is not a directory of a trained operator")
