@@ -79,6 +79,17 @@ def bernstein_into(hcoef, j, u, out, row):  # pragma: no cover - compiled
 
 
 @kernel(inline="always")
+def _local(breaks, s, j):  # pragma: no cover - compiled
+    """(j, u): s's coordinate u in [0, 1] on segment j."""
+    u = (s - breaks[j]) / (breaks[j + 1] - breaks[j])
+    if u < 0.0:
+        u = 0.0
+    elif u > 1.0:
+        u = 1.0
+    return j, u
+
+
+@kernel(inline="always")
 def _locate(breaks, s):  # pragma: no cover - compiled
     m = breaks.shape[0] - 1
     j = np.searchsorted(breaks, s, side="right") - 1
@@ -86,12 +97,7 @@ def _locate(breaks, s):  # pragma: no cover - compiled
         j = 0
     elif j > m - 1:
         j = m - 1
-    u = (s - breaks[j]) / (breaks[j + 1] - breaks[j])
-    if u < 0.0:
-        u = 0.0
-    elif u > 1.0:
-        u = 1.0
-    return j, u
+    return _local(breaks, s, j)
 
 
 @kernel
@@ -131,12 +137,7 @@ def _locate_near(breaks, s, j):  # pragma: no cover - compiled
             j -= 1
         else:
             return _locate(breaks, s)
-    u = (s - breaks[j]) / (breaks[j + 1] - breaks[j])
-    if u < 0.0:
-        u = 0.0
-    elif u > 1.0:
-        u = 1.0
-    return j, u
+    return _local(breaks, s, j)
 
 
 @kernel(inline="always")
