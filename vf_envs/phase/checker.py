@@ -59,9 +59,11 @@ checked before it is registered or used in an env::
 class with :func:`vf_envs.phase.register_updater` to use it in the envs. The
 checks need no simulator and take under a second for most built-in updaters
 (2-4 s for the exact nearest point, whose every update is a global search),
-after 0.5-1 s building their curves once per process. Keyword
-arguments other than ``raise_on_failure``, ``properties`` and ``skip`` go to
-the updater's constructor: ``check_updater("lqt", dt=0.005, horizon=100)``
+after 0.5-1 s building their curves once per process. Each property has a
+time limit (``time_limit``, :data:`PROPERTY_TIME_LIMIT` = 120 s by default):
+an updater that hangs fails the property it hangs in, and the checks go on
+(docs/design.md §9). Keyword arguments other than ``raise_on_failure``,
+``properties``, ``skip`` and ``time_limit`` go to the updater's constructor: ``check_updater("lqt", dt=0.005, horizon=100)``
 checks the LQT at 5 ms (a factory, e.g. ``functools.partial``, passes options
 of those names).
 """
@@ -83,6 +85,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vf_envs._time_limit import TimeLimitExpired, _raise_expired, interrupt_after
 from vf_envs._validation import boolean
 from vf_envs.curves import Curve, library
 from vf_envs.errors import VFError
@@ -94,6 +97,7 @@ from vf_envs.phase.scenarios import Motion, arc_centre_pass
 
 __all__ = [
     "PROPERTIES",
+    "PROPERTY_TIME_LIMIT",
     "SPEED_FAIL_FRACTION",
     "SPEED_WARN_FRACTION",
     "PropertyResult",
@@ -118,6 +122,9 @@ __all__ = [
 SPEED_FAIL_FRACTION = 1.0
 #: ``speed`` passes with a warning above this fraction of the period.
 SPEED_WARN_FRACTION = 0.25
+#: [s] :func:`check_updater`'s default time limit per property: 30 times the slowest built-in updater's slowest
+#: property (the exact nearest point's, about 4 s), and room for a first run's numba compile on a cold cache.
+PROPERTY_TIME_LIMIT = 120.0
 
 _CIRCLE_RADIUS = 0.1  # [m]
 _CIRCLE_CENTER = (0.0, 0.0, 0.0)  # [m]; given explicitly so that the checks do not follow the library's defaults
@@ -921,12 +928,14 @@ def check_updater(
     raise_on_failure: bool = True,
     properties: Iterable[str] | None = None,
     skip: Iterable[str] = (),
+    time_limit: float | None = PROPERTY_TIME_LIMIT,
     **options: Any,
 ) -> UpdaterReport:
     """Check a phase updater against the conformance properties.
 
     Every property runs on fresh instances, even after another has failed;
-    an exception raised by the updater fails the property it happened in.
+    an exception raised by the updater fails the property it happened in,
+    and so does running past ``time_limit``.
 
     Args:
         updater: a registered name (``"gn"``), a :class:`PhaseUpdater`
@@ -939,6 +948,18 @@ def check_updater(
             :data:`PROPERTIES`, in that order).
         skip: names of properties not to run, e.g. ``("speed",)`` on a busy
             machine.
+        time_limit: [s] the most one property may take (default
+            :data:`PROPERTY_TIME_LIMIT`, 120 s; None: no limit). Past it the
+            property fails, naming the limit and where the updater was, and
+            the next one runs; building the updater before the first
+            property has the same limit. Called from the main thread on
+            POSIX, a ``SIGALRM`` timer interrupts the updater (a loop in
+            Python, a ``sleep``); from another thread or on Windows, an
+            exception raised in the checking thread (CPython), which waits
+            for a blocking call to return. Compiled code that never returns
+            to the interpreter (a numba kernel looping forever) cannot be
+            stopped in this process: run the check in a process of its own
+            to bound that (:mod:`vf_envs._time_limit`).
         **options: keyword options for the updater's constructor (its
             ``Config`` fields); not with a factory.
 
@@ -956,14 +977,24 @@ def check_updater(
     if not [name for name in chosen if name not in skipped]:
         raise VFError(f"nothing to check: properties={list(chosen)!r} with skip={sorted(skipped)!r} leaves no property; "
                       f"available: {', '.join(PROPERTIES)}")  # fmt: skip
-    subject = _subject(updater, options)
+    limit = _time_limit(time_limit)
+    try:
+        with interrupt_after(limit):
+            subject = _subject(updater, options)
+    except TimeLimitExpired as exc:
+        raise VFError(f"building {getattr(updater, '__qualname__', repr(updater))} took longer than time_limit={limit:g} "
+                      f"s {_where(exc)}; it must return a new updater at once") from None  # fmt: skip
     results, seconds = [], {}
     for name in chosen:
         if name in skipped:
             continue
         t0 = time.perf_counter()
         try:
-            result = PropertyResult(name, True, _IMPLEMENTATIONS[name](subject))
+            with interrupt_after(limit):
+                result = PropertyResult(name, True, _IMPLEMENTATIONS[name](subject))
+        except TimeLimitExpired as exc:
+            result = PropertyResult(name, False, f"property {name!r} did not finish within its time limit of {limit:g} s "
+                                                 f"(time_limit=); stopped {_where(exc)}")  # fmt: skip
         except _NotApplicable as exc:
             result = PropertyResult(name, None, str(exc))
         except UpdaterCheckError as exc:
@@ -978,6 +1009,27 @@ def check_updater(
         message = f"{subject.label} fails {len(report.failures)} of {len(results)} properties:\n{lines}\n\n{report}"
         raise UpdaterCheckError(message, report=report)
     return report
+
+
+def _time_limit(value: Any) -> float | None:
+    """``time_limit``: None, or a finite number of seconds > 0."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise VFError(f"time_limit must be a number of seconds > 0, or None for no limit; got {value!r}")
+    return float(value)
+
+
+def _where(exc: BaseException) -> str:
+    """Where an interrupt found the code: "in <function> (<file>:<line>)" of the innermost frame."""
+    where, tb = "", exc.__traceback__
+    while tb is not None:
+        code = tb.tb_frame.f_code
+        if code is not _raise_expired.__code__:  # not the signal handler's frame
+            name = getattr(code, "co_qualname", code.co_name)
+            where = f"in {name} ({code.co_filename.replace(chr(92), '/').rsplit('/', 1)[-1]}:{tb.tb_lineno})"
+        tb = tb.tb_next
+    return where
 
 
 def _names(argument: str, names: Iterable[str]) -> list[str]:
