@@ -30,7 +30,7 @@ import threading
 import time
 from collections.abc import Iterator
 
-__all__ = ["TimeLimitExpired", "interrupt_after", "interrupt_method"]
+__all__ = ["TimeLimitExpired", "interrupt_after", "interrupt_method", "where"]
 
 
 class TimeLimitExpired(BaseException):
@@ -103,3 +103,15 @@ def _by_thread(seconds: float) -> Iterator[None]:
             if state["fired"]:  # not delivered yet (the block ended first): it must not surface later
                 ctypes.pythonapi.PyThreadState_SetAsyncExc(target, None)
         timer.cancel()
+
+
+def where(exc: BaseException) -> str:
+    """Where an interrupt found the code: "in <function> (<file>:<line>)", its innermost frame ("" if unknown)."""
+    found, tb = "", exc.__traceback__
+    while tb is not None:
+        code = tb.tb_frame.f_code
+        if code is not _raise_expired.__code__:  # not the signal handler's frame
+            name = getattr(code, "co_qualname", code.co_name)
+            found = f"in {name} ({code.co_filename.replace(chr(92), '/').rsplit('/', 1)[-1]}:{tb.tb_lineno})"
+        tb = tb.tb_next
+    return found

@@ -458,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
     import time
 
     from baselines._common import cli_logging, deliver_ctrl_c_from_callbacks
-    from baselines.experiments.cli import check_backend_arguments, import_modules
+    from baselines.experiments.cli import check_backend_arguments, import_modules, sweep_options
     from baselines.experiments.protocol import PROTOCOLS, parse_updaters
     from baselines.experiments.report import _versions
     from baselines.experiments.runner import load_results, run_sweep
@@ -496,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)  # fmt: skip
         start = time.perf_counter()
         rows = run_sweep(specs, args.out, None, n_users=protocol.n_users, workers=args.workers,
-                         progress=not args.no_progress, backend=args.backend, address=args.address)  # fmt: skip
+                         progress=not args.no_progress, **sweep_options(args))  # fmt: skip
         wall = time.perf_counter() - start
         atlas = summarize_atlas(cells, by_cell, rows, args.out / "runs", axes=axes, seeds=seeds, protocol=protocol,
                                 backend=args.backend, progress=not args.no_progress)  # fmt: skip

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import os
 import sys
 import time
@@ -16,7 +17,14 @@ from pathlib import Path
 from baselines._common import OneLineParser, RenamedOption, cli_logging, deliver_ctrl_c_from_callbacks
 from baselines.experiments.protocol import CURVE_SETS, PAPER_TASKS, PROTOCOLS, SETTINGS, parse_updaters
 from baselines.experiments.report import mark_stale, write_report
-from baselines.experiments.runner import BACKENDS, load_results, report_settings, run_sweep
+from baselines.experiments.runner import (
+    BACKENDS,
+    RUN_TIME_ALLOWANCE,
+    RUN_TIME_PER_SIMULATED_S,
+    load_results,
+    report_settings,
+    run_sweep,
+)
 from baselines.profiles import sample_population
 from vf_envs import VFError
 from vf_envs.envs.tasks import TASKS
@@ -65,19 +73,50 @@ def parse_policies(items: list[str], operator: str) -> dict[str, str]:
     return policies
 
 
+def run_time_limit_argument(text: str) -> float | str | None:
+    """``--run-time-limit``: "auto", a number of seconds > 0, or 0 / "none" for no limit."""
+    word = text.strip().lower()
+    if word == "auto":
+        return "auto"
+    if word == "none":
+        return None
+    try:
+        seconds = float(word)
+    except ValueError:
+        seconds = math.nan
+    if not math.isfinite(seconds) or seconds < 0:
+        raise argparse.ArgumentTypeError(f"must be 'auto', a number of seconds > 0, or 0 or 'none' for no limit, "
+                                         f"got {text!r}")  # fmt: skip
+    return seconds if seconds > 0 else None
+
+
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:
-    """``--backend`` and ``--address`` (vf-report and vf-atlas); check them with :func:`check_backend_arguments`."""
+    """``--backend``, ``--address`` and ``--run-time-limit`` (vf-report and vf-atlas); see :func:`sweep_options`."""
     p.add_argument("--backend", default="local", choices=BACKENDS,
                    help="local: worker processes on this machine (default); ray: Ray tasks (needs vf_envs[cluster])")  # fmt: skip
     p.add_argument("--address", default=None,
                    help="with --backend ray: the cluster's address ('auto': the cluster this machine belongs to); "
                    "default: a local Ray instance with --workers CPUs")  # fmt: skip
+    p.add_argument("--run-time-limit", type=run_time_limit_argument, default="auto", metavar="SECONDS",
+                   help=f"the wall time a run may take; one that takes longer is killed and reported as failed, and "
+                   f"the sweep goes on (default auto: {RUN_TIME_ALLOWANCE:g} s + {RUN_TIME_PER_SIMULATED_S:g} s per "
+                   "simulated second; 0 or none: no limit). With a limit every run is in a worker process, even with "
+                   "--workers 1, so that a run past it is killed whatever it runs")  # fmt: skip
 
 
 def check_backend_arguments(args: argparse.Namespace) -> None:
     """A VFError for ``--address`` without ``--backend ray``."""
     if args.address and args.backend != "ray":
         raise VFError("--address is for --backend ray")
+
+
+def sweep_options(args: argparse.Namespace) -> dict:
+    """``run_sweep``'s backend options from :func:`add_backend_arguments`' arguments.
+
+    With a time limit the local backend's runs are in worker processes (killed at the limit, whatever they run).
+    """
+    return {"backend": args.backend, "address": args.address, "time_limit": args.run_time_limit,
+            "in_process": None if args.run_time_limit is None else False}  # fmt: skip
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -195,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         failed = None
         try:
             rows = run_sweep(specs, args.out, args.seed, n_users=protocol.n_users, workers=args.workers,
-                             progress=not args.no_progress, backend=args.backend, address=args.address)  # fmt: skip
+                             progress=not args.no_progress, **sweep_options(args))  # fmt: skip
         except RuntimeError as exc:  # some runs raised: report on the others, then say which failed
             failed = str(exc)
             ids = {s.run_id for s in specs}

@@ -13,6 +13,7 @@ time (a starting sweep removes the temporary files it finds there).
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import csv
 import dataclasses
@@ -23,12 +24,13 @@ import json
 import logging
 import math
 import multiprocessing
+import multiprocessing.connection
 import os
+import pickle
 import re
 import time
 import zipfile
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +45,8 @@ from baselines.profiles import sample_population
 from baselines.scripted import make_scripted_operator
 from vf_envs import VFError
 from vf_envs._io import atomic_write, check_regular_file, json_safe
+from vf_envs._time_limit import TimeLimitExpired, interrupt_after
+from vf_envs._time_limit import where as stopped_at
 from vf_envs.curves import library
 from vf_envs.envs.task_metrics import DSJ_WINDOW, NEAR_EDS, NEAR_RADII_MM, REACHED, reach_minima  # re-exported
 from vf_envs.envs.tasks import make_task
@@ -324,9 +328,55 @@ WARM_UP_SECONDS = 0.04
 #: [s] A warm-up run faster than this found the kernels cached: the other warm-ups are skipped.
 WARM_CACHE_SECONDS = 2.0
 
+#: [s of wall time per simulated s] of a run's default time limit (:func:`run_time_limit`). A run takes 0.07-0.15 s
+#: per simulated second here (every updater, scripted and learned users, one core of a loaded 2-core machine): 10
+#: leaves a factor of 70 for a slower or busier machine.
+RUN_TIME_PER_SIMULATED_S = 10.0
+#: [s] added to every run's default time limit: a first compile of the kernels on a cold cache (80 s measured here,
+#: on a loaded 2-core machine) several times over. Also the most a worker's start-up (its imports) may take.
+RUN_TIME_ALLOWANCE = 300.0
 
-def warm_up(pending: Sequence[RunSpec], population_seed: int | None, n_users: int, progress: bool) -> float:
-    """Compile the kernels in this process before the sweep's workers start; return the seconds it took.
+
+class RunTimeLimitError(VFError, TimeoutError):
+    """A run took longer than its time limit (:func:`run_time_limit`); the sweep records it as failed and goes on."""
+
+    def __init__(self, spec: RunSpec, limit: float, how: str) -> None:
+        super().__init__(f"run {spec.run_id} (updater {spec.updater}) took longer than its time limit of {limit:g} s; "
+                         f"{how} (--run-time-limit sets the limit)")  # fmt: skip
+
+
+def check_time_limit(value: Any) -> float | str | None:
+    """A sweep's ``time_limit``: "auto", None (no limit), or a number of seconds > 0 (0 also means no limit)."""
+    if value is None or value == "auto":
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise VFError(f"time_limit must be 'auto', a number of seconds > 0, or 0 or None for no limit; got {value!r}")
+    return float(value) if value > 0 else None
+
+
+def run_time_limit(spec: RunSpec, time_limit: float | str | None = "auto") -> float | None:
+    """[s] the wall time ``spec`` may take, or None for no limit.
+
+    ``time_limit`` "auto": :data:`RUN_TIME_ALLOWANCE` + :data:`RUN_TIME_PER_SIMULATED_S`
+    × the run's simulated duration (300 s + 10 × 30 s for a quick reaching run);
+    a number: that many seconds for every run; None or 0: no limit.
+    """
+    time_limit = check_time_limit(time_limit)
+    if time_limit == "auto":
+        return RUN_TIME_ALLOWANCE + RUN_TIME_PER_SIMULATED_S * float(spec.duration)
+    return time_limit
+
+
+def _warm(spec: RunSpec, population_seed: int, n_users: int) -> float:
+    """One warm-up run; the seconds it took (without a worker's start-up)."""
+    t0 = time.perf_counter()
+    execute_run(spec, population_seed, n_users)
+    return time.perf_counter() - t0
+
+
+def warm_up(pending: Sequence[RunSpec], population_seed: int | None, n_users: int, progress: bool,
+            backend: SerialBackend | None = None) -> float:  # fmt: skip
+    """Compile the kernels before the sweep's workers start; return the seconds it took.
 
     numba compiles the simulation's kernels on their first use after an
     install or an edit of a kernel file (20-40 s) and caches them on disk
@@ -334,8 +384,12 @@ def warm_up(pending: Sequence[RunSpec], population_seed: int | None, n_users: in
     Without this step every worker compiled the same kernels at once and the
     progress bar's first ETA counted the compile time as run time. One short
     run of each (task, updater, operator) of the sweep; if the first is fast
-    the cache was warm and the rest are skipped.
+    the cache was warm and the rest are skipped. They run where ``backend``
+    runs the sweep (default: in this process, without a time limit): in the
+    first worker of a :class:`ProcessBackend`, under each warm-up run's
+    time limit, so that an updater that hangs in its warm-up is killed.
     """
+    backend = SerialBackend(population_seed, n_users, Path(), None) if backend is None else backend
     combos: dict[tuple[str, str, str], RunSpec] = {}
     for spec in pending:
         combos.setdefault((spec.task, spec.updater, spec.operator), spec)
@@ -349,75 +403,224 @@ def warm_up(pending: Sequence[RunSpec], population_seed: int | None, n_users: in
                      unit="env", leave=False, dynamic_ncols=True)  # fmt: skip
     start = time.perf_counter()
     for k, spec in enumerate(items):
-        t0 = time.perf_counter()
         try:
-            execute_run(dataclasses.replace(spec, duration=WARM_UP_SECONDS), _population_seed(spec, population_seed),
-                        n_users)  # fmt: skip
+            took = backend.warm(dataclasses.replace(spec, duration=WARM_UP_SECONDS))
         except Exception as exc:  # the run itself fails the same way, and is reported with the others' failures
             _log.warning("warm-up of %s / %s / %s failed (%s: %s); its runs will say so",
                          spec.task, spec.updater, spec.operator, type(exc).__name__, str(exc).splitlines()[0][:200]
                          if str(exc) else "")  # fmt: skip
             continue
-        if k == 0 and time.perf_counter() - t0 < WARM_CACHE_SECONDS:
+        if k == 0 and took < WARM_CACHE_SECONDS:
             break
     if progress:
         items.close()
     return time.perf_counter() - start
 
 
-#: [s] the shortest time between two rewrites of results.csv during a sweep (it is always written at the end).
+#: [s] between two rewrites of results.csv during a sweep (it is always written at the end).
 TABLE_PERIOD = 5.0
 
 #: Where a sweep's runs execute (:func:`run_sweep`).
 BACKENDS = ("local", "ray")
 
+#: [s] a worker asked to stop at the end of a sweep has to exit before it is killed.
+_STOP_GRACE = 5.0
+
 
 class SerialBackend:
-    """Every run in this process, one after the other (``workers=1``, or a single pending run)."""
+    """Every run in this process, one after the other (``workers=1``, or a single pending run).
 
-    def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path) -> None:
+    A run past its time limit is interrupted (:mod:`vf_envs._time_limit`: ``SIGALRM`` in the main thread, an
+    exception raised in the thread elsewhere): that stops Python code, e.g. an updater of one's own looping
+    forever, but not compiled code that never returns to the interpreter; :class:`ProcessBackend` kills a
+    worker whatever it runs.
+    """
+
+    def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path,
+                 time_limit: float | str | None = "auto") -> None:  # fmt: skip
         self.population_seed, self.n_users, self.runs_dir = population_seed, n_users, runs_dir
+        self.time_limit = check_time_limit(time_limit)
+
+    def __enter__(self) -> SerialBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+    def warm(self, spec: RunSpec) -> float:
+        """Run the warm-up ``spec`` (nothing saved); the seconds it took."""
+        return self._limited(spec, _warm, spec, _population_seed(spec, self.population_seed), self.n_users)
+
+    def _limited(self, spec: RunSpec, fn: Callable[..., Any], *args: Any) -> Any:
+        limit = run_time_limit(spec, self.time_limit)
+        try:
+            with interrupt_after(limit):
+                return fn(*args)
+        except TimeLimitExpired as exc:
+            assert limit is not None
+            raise RunTimeLimitError(spec, limit, f"interrupted {stopped_at(exc)}") from None
 
     def results(self, pending: Sequence[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any] | Exception]]:
         """(spec, its row, saved, or the exception it raised), as the runs finish."""
         for spec in pending:
             try:
-                row = _work(spec, self.population_seed, self.n_users, str(self.runs_dir))
+                row = self._limited(spec, _work, spec, self.population_seed, self.n_users, str(self.runs_dir))
             except Exception as exc:  # noqa: BLE001 - the sweep reports every failed run at the end
                 yield spec, exc
                 continue
             yield spec, row
 
 
-class ProcessBackend(SerialBackend):
-    """Worker processes on this machine (spawned; they exit with their parent, :mod:`baselines._reaper`)."""
+def _worker_main(conn: Any, modules: Sequence[str]) -> None:
+    """A :class:`ProcessBackend` worker: ``(function, args)`` in, ``("started", None)`` then the outcome out."""
+    try:
+        _import_all(modules)
+        while True:
+            item = conn.recv()
+            if item is None:  # the sweep is done
+                return
+            fn, args = item
+            conn.send(("started", None))  # the run's time limit counts from here, not from the worker's start-up
+            try:
+                outcome: tuple[str, Any] = ("done", fn(*args))
+            except Exception as exc:  # noqa: BLE001 - sent back, and reported with the sweep's failed runs
+                try:
+                    pickle.loads(pickle.dumps(exc))
+                except Exception:  # noqa: BLE001 - an exception that does not survive pickling: its words do
+                    exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+                outcome = ("error", exc)
+            conn.send(outcome)
+    except (KeyboardInterrupt, EOFError, OSError):  # Ctrl-C, or the sweep went away: exit quietly
+        return
 
-    def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path, workers: int) -> None:
-        super().__init__(population_seed, n_users, runs_dir)
-        self.workers = workers
+
+class _Worker:
+    """One spawned worker process of a :class:`ProcessBackend`, running one task at a time."""
+
+    def __init__(self, ctx: Any, modules: Sequence[str]) -> None:
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker_main, args=(child, modules), name="vf-sweep-worker", daemon=True)
+        self.process.start()
+        child.close()
+        self.spec: RunSpec | None = None  # the task's run (None: idle)
+        self.limit: float | None = None
+        self.started = False  # the worker took the task (its start-up is over)
+        self.deadline: float | None = None  # [time.monotonic()] when the worker is killed
+
+    def give(self, spec: RunSpec, fn: Callable[..., Any], args: tuple, limit: float | None) -> None:
+        self.spec, self.limit, self.started = spec, limit, False
+        self.deadline = None if limit is None else time.monotonic() + RUN_TIME_ALLOWANCE  # its start-up, at most
+        self.conn.send((fn, args))
+
+    def kill(self) -> None:
+        self.process.kill()
+        self.process.join()
+        self.conn.close()
+
+    def stop(self) -> None:
+        with contextlib.suppress(OSError):
+            self.conn.send(None)
+        self.process.join(_STOP_GRACE)
+        if self.process.is_alive():
+            self.kill()
+        self.conn.close()
+
+
+class ProcessBackend(SerialBackend):
+    """Worker processes on this machine (spawned; they exit with their parent, :mod:`baselines._reaper`).
+
+    Each run is sent to an idle worker; one past its time limit has its worker
+    killed (``SIGKILL``) and replaced, and is reported as failed. A run's
+    limit counts from when its worker starts it: a worker's start-up (its
+    imports) is not a run's, and may take :data:`RUN_TIME_ALLOWANCE`.
+    """
+
+    def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path, workers: int,
+                 time_limit: float | str | None = "auto", modules: Sequence[str] = ()) -> None:  # fmt: skip
+        super().__init__(population_seed, n_users, runs_dir, time_limit)
+        self.workers, self.modules = workers, list(modules)
+        self._ctx = multiprocessing.get_context("spawn")
+        self._pool: list[_Worker] = []
+        self._guard = contextlib.ExitStack()
+
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        """At the end: idle workers exit; on an error (Ctrl-C, a crash): every worker is killed at once."""
+        try:
+            for worker in self._pool:
+                worker.stop() if exc_type is None and worker.spec is None else worker.kill()
+            self._pool.clear()
+        finally:
+            self._guard.close()
+
+    def _idle(self) -> _Worker:
+        for worker in self._pool:
+            if worker.spec is None:
+                return worker
+        if not self._pool:  # the reaper covers a worker whose parent dies before it armed the parent-death signal
+            self._guard.enter_context(_reaper.guarding())
+        worker = _Worker(self._ctx, self.modules)
+        self._pool.append(worker)
+        return worker
+
+    def _finished(self) -> list[tuple[RunSpec, Any]]:
+        """Wait until a busy worker finishes, dies or runs out of time; (spec, result or exception) of each."""
+        busy = [w for w in self._pool if w.spec is not None]
+        deadlines = [w.deadline for w in busy if w.deadline is not None]
+        timeout = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+        ready = set(multiprocessing.connection.wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
+                                                    timeout))  # fmt: skip
+        out: list[tuple[RunSpec, Any]] = []
+        for worker in busy:
+            spec = worker.spec
+            assert spec is not None
+            if worker.conn in ready:
+                try:
+                    kind, value = worker.conn.recv()
+                except (EOFError, OSError):
+                    kind, value = "died", None
+                if kind == "started":  # the run's own limit starts now
+                    worker.started = True
+                    worker.deadline = None if worker.limit is None else time.monotonic() + worker.limit
+                    continue
+                if kind in ("done", "error"):
+                    worker.spec = None
+                    out.append((spec, value))
+                    continue
+            if worker.conn in ready or worker.process.sentinel in ready:  # it died without a word
+                worker.kill()
+                self._pool.remove(worker)
+                out.append((spec, RuntimeError(f"the worker running {spec.run_id} (updater {spec.updater}) died "
+                                               f"(exit code {worker.process.exitcode})")))  # fmt: skip
+            elif worker.deadline is not None and time.monotonic() >= worker.deadline:
+                worker.kill()
+                self._pool.remove(worker)
+                if worker.started:
+                    out.append((spec, RunTimeLimitError(spec, worker.limit or 0.0, "its worker was killed")))
+                else:
+                    out.append((spec, RuntimeError(f"the worker for run {spec.run_id} (updater {spec.updater}) did "
+                                                   f"not start within {RUN_TIME_ALLOWANCE:g} s; it was killed")))  # fmt: skip
+        return out
+
+    def _one(self, spec: RunSpec, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)`` in a worker, under ``spec``'s time limit; its result, or its exception raised here."""
+        self._idle().give(spec, fn, args, run_time_limit(spec, self.time_limit))
+        while True:
+            for _, result in self._finished():
+                if isinstance(result, BaseException):
+                    raise result
+                return result
+
+    def warm(self, spec: RunSpec) -> float:
+        return self._one(spec, _warm, spec, _population_seed(spec, self.population_seed), self.n_users)
 
     def results(self, pending: Sequence[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any] | Exception]]:
-        ctx = multiprocessing.get_context("spawn")
-        modules = _extension_modules(pending)
-        # The reaper covers a worker whose parent dies before its initializer armed the parent-death signal.
-        with _reaper.guarding(), ProcessPoolExecutor(max_workers=min(self.workers, len(pending)), mp_context=ctx,
-                                                     initializer=_import_all, initargs=(modules,)) as pool:  # fmt: skip
-            futures = {pool.submit(_work, s, self.population_seed, self.n_users, str(self.runs_dir)): s
-                       for s in pending}  # fmt: skip
-            try:
-                while futures:
-                    complete, _ = wait(futures, return_when=FIRST_COMPLETED)
-                    for fut in complete:
-                        spec = futures.pop(fut)
-                        try:
-                            row = fut.result()
-                        except Exception as exc:  # noqa: BLE001 - the sweep reports every failed run at the end
-                            yield spec, exc
-                            continue
-                        yield spec, row
-            except BaseException:  # Ctrl-C, or the sweep stopped consuming (GeneratorExit): do not wait for the rest
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+        queue = collections.deque(pending)
+        while queue or any(w.spec is not None for w in self._pool):
+            while queue and sum(w.spec is not None for w in self._pool) < self.workers:
+                spec = queue.popleft()
+                self._idle().give(spec, _work, (spec, self.population_seed, self.n_users, str(self.runs_dir)),
+                                  run_time_limit(spec, self.time_limit))  # fmt: skip
+            yield from self._finished()
 
 
 class RayBackend(SerialBackend):
@@ -426,12 +629,16 @@ class RayBackend(SerialBackend):
     Each task runs :func:`execute_run`. Without ``address`` a local Ray
     instance with ``workers`` CPUs is started (and shut down at the end); with
     one, this process joins that cluster (``"auto"``: the one this machine
-    belongs to, e.g. started by ``ray up``).
+    belongs to, e.g. started by ``ray up``). At most one task per CPU of the
+    cluster is in flight, so that a task starts when it is submitted: its
+    time limit counts from then (a Ray worker's start-up included), and a
+    task past it is cancelled with its worker process killed
+    (``ray.cancel(force=True)``).
     """
 
     def __init__(self, population_seed: int | None, n_users: int, runs_dir: Path, workers: int | None,
-                 address: str | None) -> None:  # fmt: skip
-        super().__init__(population_seed, n_users, runs_dir)
+                 address: str | None, time_limit: float | str | None = "auto") -> None:  # fmt: skip
+        super().__init__(population_seed, n_users, runs_dir, time_limit)
         self.workers, self.address = workers, address
 
     def results(self, pending: Sequence[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any] | Exception]]:
@@ -448,19 +655,40 @@ class RayBackend(SerialBackend):
             try:
                 remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
                 modules = _extension_modules(pending)
-                refs = {remote.remote(spec, _population_seed(spec, self.population_seed), self.n_users, modules): spec
-                        for spec in pending}  # fmt: skip
-                while refs:
-                    done, _ = ray.wait(list(refs), num_returns=1)
-                    for ref in done:
-                        spec = refs.pop(ref)
+                capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
+                queue, refs, cancelled = collections.deque(pending), {}, {}
+                while queue or refs:
+                    while queue and len(refs) < capacity:
+                        spec = queue.popleft()
+                        limit = run_time_limit(spec, self.time_limit)
+                        ref = remote.remote(spec, _population_seed(spec, self.population_seed), self.n_users, modules)
+                        refs[ref] = (spec, limit, None if limit is None else time.monotonic() + limit)
+                    deadlines = [d for _, _, d in refs.values() if d is not None]
+                    timeout = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+                    done, _ = ray.wait(list(refs), num_returns=1, timeout=timeout)
+                    for ref in list(refs):
+                        spec, limit, deadline = refs[ref]
+                        if ref not in done and (deadline is None or time.monotonic() < deadline):
+                            continue
+                        del refs[ref]
+                        if ref not in done:  # past its limit: its worker process is killed
+                            ray.cancel(ref, force=True)
+                            cancelled[ref] = spec
+                            yield spec, RunTimeLimitError(spec, limit, "its Ray task was cancelled and its worker killed")
+                            continue
                         try:
                             log, row = ray.get(ref)
                         except ray.exceptions.RayTaskError as exc:
                             yield spec, exc.as_instanceof_cause()
                             continue
+                        except (ray.exceptions.TaskCancelledError, ray.exceptions.WorkerCrashedError) as exc:
+                            yield spec, RuntimeError(f"{type(exc).__name__}: {exc}")
+                            continue
                         _save_run(self.runs_dir, log, row)
                         yield spec, row
+                for ref in cancelled:  # gone before Ray is shut down: nothing keeps spinning
+                    with contextlib.suppress(Exception):
+                        ray.get(ref, timeout=_STOP_GRACE)
             finally:
                 if started:
                     ray.shutdown()
@@ -548,6 +776,8 @@ def run_sweep(
     on_done: Callable[[dict[str, Any]], None] | None = None,
     backend: str = "local",
     address: str | None = None,
+    time_limit: float | str | None = "auto",
+    in_process: bool | None = None,
 ) -> list[dict[str, Any]]:
     """Run every spec not yet done under ``out``; return all rows of ``specs``.
 
@@ -569,6 +799,18 @@ def run_sweep(
             bit-identical and a sweep resumes on either.
         address: the Ray cluster's address ("auto": the one this machine
             belongs to); None starts a local instance.
+        time_limit: [s] the wall time a run may take (:func:`run_time_limit`):
+            "auto" (default) 300 s + 10 × its simulated seconds, a number for
+            every run, or None or 0 for no limit. A run past it is recorded
+            as failed, naming the run, its updater and the limit, and the
+            sweep goes on. Worker processes (local or Ray) running it are
+            killed; in this process it is interrupted, which stops Python
+            code but not compiled code that never returns (docs/design.md §9).
+        in_process: the local backend's runs in this process
+            (:class:`SerialBackend`); None (default): when ``workers`` is 1 or
+            a single run is pending; False: in worker processes always, so
+            that a run past its limit is killed whatever it runs (vf-report
+            and vf-atlas).
     """
     if backend not in BACKENDS:
         raise VFError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
@@ -587,8 +829,26 @@ def run_sweep(
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
         raise VFError(f"workers must be >= 1, got {workers}")
-    if backend == "local" and pending:  # Ray's workers may be other machines, with caches of their own
-        warm_up(pending, population_seed, n_users, progress)
+    time_limit = check_time_limit(time_limit)
+    runner: SerialBackend
+    if backend == "ray":
+        runner = RayBackend(population_seed, n_users, runs_dir, workers, address, time_limit)
+    elif in_process or (in_process is None and (workers == 1 or len(pending) <= 1)):
+        runner = SerialBackend(population_seed, n_users, runs_dir, time_limit)
+    else:
+        runner = ProcessBackend(population_seed, n_users, runs_dir, min(workers, max(1, len(pending))), time_limit,
+                                _extension_modules(pending))  # fmt: skip
+    with runner:
+        return _sweep(runner, specs, ids, rows_by_id, pending, out, population_seed, n_users, progress, on_done,
+                      warm=backend == "local")  # fmt: skip
+
+
+def _sweep(runner: SerialBackend, specs: Sequence[RunSpec], ids: set[str], rows_by_id: dict[str, dict[str, Any]],
+           pending: list[RunSpec], out: Path, population_seed: int | None, n_users: int, progress: bool,
+           on_done: Callable[[dict[str, Any]], None] | None, warm: bool) -> list[dict[str, Any]]:  # fmt: skip
+    """:func:`run_sweep` on a backend: warm up, run the pending specs, keep the table, collect the errors."""
+    if warm and pending:  # Ray's workers may be other machines, with caches of their own
+        warm_up(pending, population_seed, n_users, progress, runner)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -613,12 +873,6 @@ def run_sweep(
             _write_table(out, table_rows())
             last_table[0] = now
 
-    if backend == "ray":
-        runner = RayBackend(population_seed, n_users, runs_dir, workers, address)
-    elif workers == 1 or len(pending) <= 1:
-        runner = SerialBackend(population_seed, n_users, runs_dir)
-    else:
-        runner = ProcessBackend(population_seed, n_users, runs_dir, workers)
     errors: list[str] = []
     try:
         results = runner.results(pending) if pending else (r for r in ())

@@ -85,7 +85,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from vf_envs._time_limit import TimeLimitExpired, _raise_expired, interrupt_after
+from vf_envs._time_limit import TimeLimitExpired, interrupt_after
+from vf_envs._time_limit import where as _stopped_at
 from vf_envs._validation import boolean
 from vf_envs.curves import Curve, library
 from vf_envs.errors import VFError
@@ -983,7 +984,7 @@ def check_updater(
             subject = _subject(updater, options)
     except TimeLimitExpired as exc:
         raise VFError(f"building {getattr(updater, '__qualname__', repr(updater))} took longer than time_limit={limit:g} "
-                      f"s {_where(exc)}; it must return a new updater at once") from None  # fmt: skip
+                      f"s {_stopped_at(exc)}; it must return a new updater at once") from None  # fmt: skip
     results, seconds = [], {}
     for name in chosen:
         if name in skipped:
@@ -994,7 +995,7 @@ def check_updater(
                 result = PropertyResult(name, True, _IMPLEMENTATIONS[name](subject))
         except TimeLimitExpired as exc:
             result = PropertyResult(name, False, f"property {name!r} did not finish within its time limit of {limit:g} s "
-                                                 f"(time_limit=); stopped {_where(exc)}")  # fmt: skip
+                                                 f"(time_limit=); stopped {_stopped_at(exc)}")  # fmt: skip
         except _NotApplicable as exc:
             result = PropertyResult(name, None, str(exc))
         except UpdaterCheckError as exc:
@@ -1018,18 +1019,6 @@ def _time_limit(value: Any) -> float | None:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
         raise VFError(f"time_limit must be a number of seconds > 0, or None for no limit; got {value!r}")
     return float(value)
-
-
-def _where(exc: BaseException) -> str:
-    """Where an interrupt found the code: "in <function> (<file>:<line>)" of the innermost frame."""
-    where, tb = "", exc.__traceback__
-    while tb is not None:
-        code = tb.tb_frame.f_code
-        if code is not _raise_expired.__code__:  # not the signal handler's frame
-            name = getattr(code, "co_qualname", code.co_name)
-            where = f"in {name} ({code.co_filename.replace(chr(92), '/').rsplit('/', 1)[-1]}:{tb.tb_lineno})"
-        tb = tb.tb_next
-    return where
 
 
 def _names(argument: str, names: Iterable[str]) -> list[str]:
