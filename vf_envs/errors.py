@@ -8,8 +8,12 @@ know this package.
 
 from __future__ import annotations
 
-__all__ = ["VFError"]
+__all__ = ["VFError", "VFWarning"]
 
 
 class VFError(ValueError):
     """Invalid input or configuration given to a :mod:`vf_envs` object."""
+
+
+class VFWarning(UserWarning):
+    """Something :mod:`vf_envs` did that a caller asked for but should know of (e.g. ``strict=False``)."""

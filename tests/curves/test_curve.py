@@ -18,7 +18,7 @@ import pytest
 
 from vf_envs.curves import Curve, fit_bernstein, fit_bspline, library, spatial_sampling
 from vf_envs.curves.bases import evaluate_reference
-from vf_envs.errors import VFError
+from vf_envs.errors import VFError, VFWarning
 
 #: The analytic checks below place the shapes about the origin (the library's default is in the robot's workspace).
 ORIGIN = (0.0, 0.0, 0.0)
@@ -186,8 +186,11 @@ def _coords_with_edges(curve, n=1501, pad=0.1):
 def test_compiled_evaluator_matches_scipy_reference(wiggle_curves, name):
     curve = wiggle_curves[name]
     s = _coords_with_edges(curve)
-    for got, ref in zip(curve.evaluate(s), evaluate_reference(curve.segments, s)):
-        scale = np.abs(ref).max()
+    seg = curve.segments
+    for got, ref, control in zip(curve.evaluate(s), evaluate_reference(seg, s), (seg.c0, seg.c1, seg.c2)):
+        # Both sums are rounded at about eps·n·Σ|c_i| b_i(u) <= eps·n·max|c_i|: a high-degree Bernstein fit
+        # has control points far larger than the curve (alternating), and its values carry that error.
+        scale = max(np.abs(ref).max(), np.abs(control).max())
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * scale)
 
 
@@ -205,7 +208,8 @@ def test_compiled_evaluator_matches_reference_for_largest_bernstein_basis():
     """N = 30 has control points ~1e8 (ill-conditioned fit): agreement to rounding of the coefficients."""
     t = np.linspace(-np.pi / 2, 1.5 * np.pi, 2514)
     pts = 0.1 * np.c_[np.cos(t), np.sin(t), 0.3 * np.sin(3 * t)]
-    curve = Curve.from_points(pts, 0.005, basis="bernstein", n_basis=30)
+    with pytest.warns(VFWarning, match="μ'"):  # N = 30 cannot hold |μ'| = 1 here; only the evaluation is tested
+        curve = Curve.from_points(pts, 0.005, basis="bernstein", n_basis=30, strict=False)
     s = _coords_with_edges(curve)
     seg = curve.segments
     for got, ref, coef in zip(curve.evaluate(s), evaluate_reference(seg, s), (seg.c0, seg.c1, seg.c2)):

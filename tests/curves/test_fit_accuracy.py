@@ -190,7 +190,7 @@ def test_a_short_sparse_recording_gives_a_curve_as_long_as_its_samples(n_points)
 def test_a_fit_much_longer_than_its_samples_is_refused():
     """A fixed basis too large for the data oscillates between it; that is an error, not a curve."""
     t = np.linspace(0.0, np.pi, 7)
-    with pytest.raises(VFError, match="oscillates between the data"):
+    with pytest.raises(VFError, match="oscillates between the data|has \\|μ'\\| = "):
         Curve.from_points(np.c_[0.01 * np.cos(t), 0.006 * np.sin(t), 0 * t], 0.005, basis="bernstein", n_basis=19)
 
 

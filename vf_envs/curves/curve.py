@@ -184,6 +184,7 @@ class Curve:
         tolerance: float | None = None,
         sampling: str = "chord",
         reparametrize: bool = True,
+        strict: bool = True,
         source: str = "points",
     ) -> Curve:
         """Spatially sample a recorded path and fit a basis to it (eqs. 1-3).
@@ -216,14 +217,23 @@ class Curve:
                 see :func:`~vf_envs.curves.spatial_sampling`.
             reparametrize: re-parametrise the fit by arc length (default);
                 False keeps the chord coordinate (|μ'| ≈ 1 only roughly).
+            strict: the re-parametrised curve must have ||μ'(s)| - 1| <=
+                :data:`~vf_envs.curves.fitting.SPEED_LIMIT` (0.5 %) on all of
+                [0, L] and a length within
+                :func:`~vf_envs.curves.fitting.length_tolerance` of the
+                chord-sampled (M - 1) Δ: should the chosen basis fail, the
+                next candidates by GCV score are tried, and if none passes a
+                ``VFError`` names the worst place (s and the value). False:
+                the best of them is used with a ``VFWarning``.
             source: provenance recorded in the curve and its saved file.
         """
         pts = points_array(points)
         spacing = positive_float("spacing", spacing)
-        opts = _fit_options(basis, n_basis, degree, tolerance, reparametrize)
+        opts = _fit_options(basis, n_basis, degree, tolerance, reparametrize, strict)
         ss = spatial_sampling(pts, spacing, times, method=sampling)
         recording = (pts, np.arange(pts.shape[0], dtype=np.float64), ss.index, recording_noise(pts))
-        seg, report, _, _ = fit_points(ss.s, ss.points, spacing=spacing, recording=recording, **opts)
+        seg, report, _, _ = fit_points(ss.s, ss.points, spacing=spacing, recording=recording,
+                                       arclength_samples=sampling == "arclength", **opts)  # fmt: skip
         return cls._assemble(seg, report, ss.points, ss.s, spacing, ss.times, source)
 
     @classmethod
@@ -238,6 +248,7 @@ class Curve:
         degree: int = 5,
         tolerance: float | None = None,
         reparametrize: bool = True,
+        strict: bool = True,
         source: str = "samples",
     ) -> Curve:
         """Fit a basis to points that are already spatially sampled.
@@ -250,7 +261,7 @@ class Curve:
         if pts.shape[0] > MAX_SAMPLES:
             raise VFError(f"{pts.shape[0]} samples, more than the limit of {MAX_SAMPLES} for one curve")
         spacing = positive_float("spacing", spacing)
-        opts = _fit_options(basis, n_basis, degree, tolerance, reparametrize)
+        opts = _fit_options(basis, n_basis, degree, tolerance, reparametrize, strict)
         gaps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if (gaps <= 0.0).any() or (gaps > spacing * (1.0 + 1e-6)).any():
             raise VFError(
@@ -639,7 +650,8 @@ def _read_table(lines: list[str], path: Path, first_line: int = 1) -> tuple[list
     return cols, data
 
 
-def _fit_options(basis: Any, n_basis: Any, degree: Any, tolerance: Any, reparametrize: Any) -> dict[str, Any]:
+def _fit_options(basis: Any, n_basis: Any, degree: Any, tolerance: Any, reparametrize: Any,
+                 strict: Any = True) -> dict[str, Any]:  # fmt: skip
     """Validated fit options for :func:`vf_envs.curves.fitting.fit_points`."""
     basis = choice("basis", basis, BASES)
     degree = integer("degree", degree)
@@ -651,8 +663,10 @@ def _fit_options(basis: Any, n_basis: Any, degree: Any, tolerance: Any, reparame
         tolerance = positive_float("tolerance", tolerance)
     if not isinstance(reparametrize, (bool, np.bool_)):
         raise VFError(f"reparametrize must be True or False, got {reparametrize!r}")
+    if not isinstance(strict, (bool, np.bool_)):
+        raise VFError(f"strict must be True or False, got {strict!r}")
     return {"basis": basis, "n_basis": n_basis, "degree": degree, "tolerance": tolerance,
-            "reparametrize_fit": bool(reparametrize)}  # fmt: skip
+            "reparametrize_fit": bool(reparametrize), "strict": bool(strict)}  # fmt: skip
 
 
 def _package_version() -> str:

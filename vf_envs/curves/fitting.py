@@ -58,7 +58,7 @@ import scipy.interpolate as si
 
 from vf_envs.curves import _kernels
 from vf_envs.curves.bases import MAX_BERNSTEIN_BASIS, BezierSegments, fit_bernstein, fit_bspline, spline_segments
-from vf_envs.errors import VFError
+from vf_envs.errors import VFError, VFWarning
 
 __all__ = [
     "AUTO_BERNSTEIN_SIZES",
@@ -221,17 +221,19 @@ def _evaluate(seg: BezierSegments, s: np.ndarray) -> np.ndarray:
 
 
 def _select(u, y, length, *, basis, spacing, degree, n_basis, tolerance, resolution=None):
-    """(kind, size, segments, criterion, scores) for data y at parameters u in [0, length].
+    """([(kind, size, segments), ...], criterion, scores) for data y at parameters u in [0, length].
 
+    The list holds the criterion's choice first, then (GCV only) the other candidates by score: the
+    fallbacks should the choice fail the arc-length checks of :func:`fit_points`.
     ``resolution``: the finest feature GCV may fit [m] (default 2Δ).
     """
     n = u.shape[0]
     if n_basis is not None:
         kind = basis if basis != "auto" else ("bernstein" if n_basis <= max(AUTO_BERNSTEIN_SIZES) else "bspline")
-        return kind, n_basis, _fit(kind, u, y, n_basis, degree, length), "n_basis", ()
+        return [(kind, n_basis, _fit(kind, u, y, n_basis, degree, length))], "n_basis", ()
     scores: list[tuple[str, int, float]] = []
     if tolerance is not None:
-        return (*_tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores), "tolerance", tuple(scores))
+        return [_tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores)], "tolerance", tuple(scores)
     fits = []
     for kind, size in _gcv_candidates(basis, length, resolution or 2.0 * spacing, degree, n):
         seg = _fit(kind, u, y, size, degree, length)
@@ -247,8 +249,10 @@ def _select(u, y, length, *, basis, spacing, degree, n_basis, tolerance, resolut
     axes = max(int(np.count_nonzero(np.ptp(y, axis=0) > 0.0)), 1)
     best = min(score for _, score, _, _ in fits)
     bound = best * (1.0 + math.sqrt(2.0 / (n * axes)))
-    size, _, kind, seg = min((f for f in fits if f[1] <= bound), key=lambda f: (f[0], f[1]))
-    return kind, size, seg, "gcv", tuple(scores)
+    chosen = min((f for f in fits if f[1] <= bound), key=lambda f: (f[0], f[1]))
+    # Then, should the chosen one fail the arc-length checks (fit_points), the others by score.
+    ranked = [chosen] + sorted((f for f in fits if f is not chosen), key=lambda f: f[1])
+    return [(kind, size, seg) for size, _, kind, seg in ranked], "gcv", tuple(scores)
 
 
 def _tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores):
@@ -286,7 +290,8 @@ def _tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores):
 
 
 # ----------------------------------------------------- re-parametrisation
-def reparametrize(seg: BezierSegments, kind: str, size: int, degree: int) -> tuple[BezierSegments, int, float, object]:
+def reparametrize(seg: BezierSegments, kind: str, size: int, degree: int,
+                  window: tuple[float, float] | None = None) -> tuple[BezierSegments, int, float, object]:  # fmt: skip
     """The same curve by arc length: (segments, basis size, max ||μ'| - 1|, the map u -> s).
 
     The arc length ℓ(u) = ∫|μ'| du comes from 8-point Gauss-Legendre
@@ -298,13 +303,26 @@ def reparametrize(seg: BezierSegments, kind: str, size: int, degree: int) -> tup
     (Bernstein up to 30 functions, B-spline knot intervals halved up to
     three times) -- the resampled points are noise-free, so a larger basis
     follows no noise -- and the best result is kept.
+
+    ``window``: the part [u_lo, u_hi] of the fit that becomes the curve (default all of it); the fit may
+    extend beyond it so that its ends are not the curve's (see :func:`fit_points`). The map returned
+    takes u to s measured from u_lo.
     """
     ell, edges, speed_edges = _arclength_table(seg)
-    s_of_u = si.CubicHermiteSpline(edges, ell, speed_edges)
+    lo, hi = (0.0, seg.length) if window is None else window
+    s_of_u_full = si.CubicHermiteSpline(edges, ell, speed_edges)
     u_of_s = si.CubicHermiteSpline(ell, edges, 1.0 / speed_edges)
-    length = float(ell[-1])
-    s = np.linspace(0.0, length, max(400, math.ceil(length / _REPARAM_STEP)) + 1)
-    pts = _evaluate(seg, np.clip(u_of_s(s), 0.0, seg.length))[:, 0]
+    start, stop = float(s_of_u_full(lo)), float(s_of_u_full(hi))
+    length = stop - start
+
+    def s_of_u(u):
+        return s_of_u_full(u) - start
+
+
+    def resample(n_functions: int) -> tuple[np.ndarray, np.ndarray]:  # >= 4 noise-free points per function
+        s = np.linspace(0.0, length, max(400, math.ceil(length / _REPARAM_STEP), 4 * n_functions) + 1)
+        return s, _evaluate(seg, np.clip(u_of_s(s + start), lo, hi))[:, 0]
+
     if kind == "bernstein":
         sizes = [size] + list(range(min(size + 4, MAX_BERNSTEIN_BASIS), MAX_BERNSTEIN_BASIS + 1, 4))
         sizes += [] if sizes[-1] == MAX_BERNSTEIN_BASIS else [MAX_BERNSTEIN_BASIS]
@@ -313,8 +331,7 @@ def reparametrize(seg: BezierSegments, kind: str, size: int, degree: int) -> tup
         sizes = [n_seg * 2**k + degree for k in range(4)]
     best = None
     for n in sizes:
-        if n > s.shape[0] // 2:
-            break
+        s, pts = resample(n)
         new = _fit(kind, s, pts, n, degree, length)
         error = _speed_error(new)
         if best is None or error < best[2]:
@@ -343,8 +360,15 @@ def _arclength_table(seg: BezierSegments) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def _speed_error(seg: BezierSegments) -> float:
+    return _worst_speed(seg)[0]
+
+
+def _worst_speed(seg: BezierSegments) -> tuple[float, float, float]:
+    """(max ||μ'| - 1|, the s where it is, |μ'| there) on a grid of 8 points per 0.5 mm."""
     grid = np.linspace(0.0, seg.length, max(2001, math.ceil(4 * seg.length / _REPARAM_STEP)))
-    return float(np.max(np.abs(np.linalg.norm(_evaluate(seg, grid)[:, 1], axis=1) - 1.0)))
+    speed = np.linalg.norm(_evaluate(seg, grid)[:, 1], axis=1)
+    k = int(np.argmax(np.abs(speed - 1.0)))
+    return float(abs(speed[k] - 1.0)), float(grid[k]), float(speed[k])
 
 
 # ------------------------------------------------------ spatial averaging
@@ -460,6 +484,76 @@ def _guide_curve(u: np.ndarray, samples: np.ndarray, noise_axes: np.ndarray) -> 
     return spline_segments(spline)
 
 
+
+# ------------------------------------------------------------- acceptance
+#: Largest ||μ'(s)| - 1| a curve may keep: every updater, the EDS geometry and DSJ(s) take |μ'| = 1.
+SPEED_LIMIT = 5e-3
+
+#: How many other candidates (by GCV score) are re-parametrised when the chosen one fails the checks.
+MAX_FALLBACKS = 5
+
+
+def length_tolerance(spacing: float, noise: float, axes: int = 3, step: float = 0.0, mean_sq_curvature: float = 0.0) -> float:
+    """Relative tolerance of the fit's chord-sampled length against the recording's, (M - 1) Δ.
+
+    Both are sampled by eq. 1 at Δ, so the chord-arc gap (Δ²/(24 R²) for a radius R) cancels. A 1 %
+    floor; noise of std σ across the path makes the recording's Δ-chords zig-zag, a relative excess
+    of about (axes - 1) σ²/Δ² that a smooth fit does not follow; a recording whose points are ``step``
+    apart is a polyline, shorter than the path through them by step²/(24 R²), i.e. step² <κ²> / 24
+    with the fit's mean squared curvature (both terms taken four times, as a margin).
+    """
+    return 0.01 + 4.0 * ((axes - 1) * (noise / spacing) ** 2 + step**2 * mean_sq_curvature / 24.0)
+
+
+def _finish(first, kind, size, degree, window, fit_u, fit_x, spacing, reparametrize_fit):
+    """(curve, final size, coordinates of the fitted points on it, those points, their u) for one candidate."""
+    if not reparametrize_fit:
+        return first, size, fit_u, fit_x, fit_u
+    seg, final_size, _, s_of_u = reparametrize(first, kind, size, degree, window)
+    if window is not None:  # the binned points beyond the samples are not on the curve
+        keep = (fit_u >= window[0]) & (fit_u <= window[1])
+        fit_u, fit_x = fit_u[keep], fit_x[keep]
+    guess = np.clip(s_of_u(fit_u), 0.0, seg.length)
+    coords = _project_on_curve(seg, fit_x, guess, window=spacing)
+    return seg, final_size, np.where(np.isfinite(coords), coords, guess), fit_x, fit_u
+
+
+def _arc_length_problem(seg, domain, spacing, noise, fit_x, reparametrize_fit, arclength, step):
+    """None if the curve passes the arc-length checks, else (how bad, what is wrong, what to try)."""
+    if seg.length > 2.0 * domain:  # a sound fit is about as long as the Δ-chords it fits
+        return (math.inf, f"is {seg.length:.4g} m long against {domain:.4g} m of sampled path (it oscillates "
+                "between the data)", "use fewer basis functions (n_basis) or a smaller spacing")  # fmt: skip
+    if not reparametrize_fit:
+        return None
+    error, where, speed = _worst_speed(seg)
+    if error > SPEED_LIMIT:
+        return (error / SPEED_LIMIT, f"has |μ'| = {speed:.4g} at s = {where:.4g} m of {seg.length:.4g} m "
+                f"(allowed: within {SPEED_LIMIT:g} of 1)", "the recording has a feature there finer than the fit "
+                "resolves: try a larger spacing, basis='bspline', or trim the recording")  # fmt: skip
+    axes = max(int(np.count_nonzero(np.ptp(fit_x, axis=0) > 0.0)), 1)
+    grid = np.linspace(0.0, seg.length, max(2001, math.ceil(4 * seg.length / _REPARAM_STEP)))
+    mean_sq_curvature = float(np.mean(np.sum(_evaluate(seg, grid)[:, 2] ** 2, axis=1)))  # |μ'| = 1 here
+    tol = length_tolerance(spacing, noise or 0.0, axes, step, mean_sq_curvature)
+    # Like with like: chord-sampled data against the fit's own Δ-chords, arc-length samples against L.
+    excess = (seg.length if arclength else _chord_length(seg, spacing)) / domain - 1.0
+    if abs(excess) > tol:
+        return (abs(excess) / tol, f"is {seg.length:.4g} m long, its Δ-chords {100 * excess:+.2f} % against the "
+                f"{domain:.4g} m of the sampled path's (allowed: {100 * tol:.2g} %)", "try another spacing or basis")
+    return None
+
+
+def _chord_length(seg: BezierSegments, spacing: float) -> float:
+    """The curve's own chord-sampled length: eq. 1's samples of it, Δ apart, plus the remainder.
+
+    Compared with the recording's (M - 1) Δ it carries the same chord-arc gap, so that what is left is
+    the fit's own error (a fit around a 1 cm radius is rightly 1 % longer than its 5 mm chords).
+    """
+    from vf_envs.curves.sampling import spatial_sampling
+
+    dense = _evaluate(seg, np.linspace(0.0, seg.length, max(200, math.ceil(50.0 * seg.length / spacing)) + 1))[:, 0]
+    ss = spatial_sampling(dense, spacing)
+    return float(ss.s[-1] + np.linalg.norm(dense[-1] - ss.points[-1]))
+
 # ------------------------------------------------------------------ driver
 def fit_points(
     data_u: np.ndarray,
@@ -472,6 +566,8 @@ def fit_points(
     tolerance: float | None,
     recording: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     reparametrize_fit: bool = True,
+    strict: bool = True,
+    arclength_samples: bool = False,
 ) -> tuple[BezierSegments, FitReport, np.ndarray, np.ndarray]:
     """Fit data (or a recording) and re-parametrise by arc length.
 
@@ -488,15 +584,21 @@ def fit_points(
             noise) of the demonstration when there is one: the fit then
             uses its spatial bins (module docstring, step 2).
         reparametrize_fit: re-parametrise by arc length (step 4).
+        strict: refuse (``VFError``) a fit that fails the arc-length checks of step 5
+            (:data:`SPEED_LIMIT`, :func:`length_tolerance`); False: warn (:class:`VFWarning`) and use it.
+        arclength_samples: the samples are Δ apart in arc length (``sampling="arclength"``), not as chords:
+            the length check compares L itself with (M - 1) Δ.
 
     Returns:
         (segments, report, the fitted points, their coordinates on the final curve).
     """
     domain = float(data_u[-1])
     select = {"basis": basis, "spacing": spacing, "degree": degree}
+    window = None
+    step = 0.0  # the recording's median step [m]
     if recording is None:
         fit_u, fit_x = data_u, data_x
-        kind, size, seg, criterion, scores = _select(fit_u, fit_x, domain, n_basis=n_basis, tolerance=tolerance, **select)
+        candidates, criterion, scores = _select(fit_u, fit_x, domain, n_basis=n_basis, tolerance=tolerance, **select)
         data_name = "samples"
     else:
         rec_x, rec_idx, ss_index, noise_axes = recording
@@ -507,36 +609,59 @@ def fit_points(
         inside = (u_chord >= 0.0) & (u_chord <= domain)
         u0 = np.full_like(u_chord, np.nan)
         u0[inside] = _project_on_curve(guide, dense_x[inside], u_chord[inside], window=spacing)
-        fit_u, fit_x = _bin(u0, dense_x, width)
-        fit_u = np.clip(fit_u, 0.0, domain)  # a bin's mean of values <= domain can round above it
+        # The recording goes on beyond the first and last samples (the remainder shorter than Δ, the
+        # approach and the dwell): up to `margin` beyond them its points are binned by their chord
+        # coordinate, so that the fit's own ends -- where a least-squares fit is least constrained and
+        # rings -- lie outside the curve, which is cut at the samples (see reparametrize).
+        margin = spacing if reparametrize_fit else 0.0
+        beyond = ~inside & (u_chord >= -margin) & (u_chord <= domain + margin)
+        u0[beyond] = u_chord[beyond]
+        offset = max(0.0, -float(np.nanmin(u0))) if np.isfinite(u0).any() else 0.0
+        offset = math.ceil(offset / width) * width  # bins stay aligned with u = 0
+        fit_u, fit_x = _bin(u0 + offset, dense_x, width)
+        fit_u -= offset
+        fit_u = np.clip(fit_u, -offset, domain + margin)
         fit_u, fit_x = _fill_gaps(fit_u, fit_x, data_u, data_x, 2.0 * width)
         steps = np.linalg.norm(np.diff(rec_x, axis=0), axis=1)
         steps = steps[steps > 0.0]
         # A recording resolves nothing finer than its own steps: a polyline's corners are not features.
-        resolution = max(2.0 * spacing, 2.0 * float(np.median(steps))) if steps.size else 2.0 * spacing
-        kind, size, seg, criterion, scores = _select(fit_u, fit_x, domain, n_basis=n_basis, tolerance=tolerance,
-                                                     resolution=resolution, **select)  # fmt: skip
+        step = float(np.median(steps)) if steps.size else 0.0
+        resolution = max(2.0 * spacing, 2.0 * step)
+        lo, hi = float(min(fit_u[0], 0.0)), float(max(fit_u[-1], domain))
+        candidates, criterion, scores = _select(fit_u - lo, fit_x, hi - lo, n_basis=n_basis, tolerance=tolerance,
+                                                resolution=resolution, **select)  # fmt: skip
+        window = (-lo, domain - lo)
+        fit_u = fit_u - lo
         data_name = "recording"
-    length_before = seg.length
-    final_size = size
-    if reparametrize_fit:
-        seg, final_size, speed_error, s_of_u = reparametrize(seg, kind, size, degree)
-        coords = np.clip(s_of_u(fit_u), 0.0, seg.length)
-        coords = _project_on_curve(seg, fit_x, coords, window=spacing)
-        coords = np.where(np.isfinite(coords), coords, np.clip(s_of_u(fit_u), 0.0, seg.length))
-    else:
-        speed_error = _speed_error(seg)
-        coords = fit_u
-    if seg.length > 2.0 * domain:  # a guard: a sound fit is about as long as the Δ-chords it fits
-        raise VFError(f"the {kind} fit (N = {size}) is {seg.length:.4g} m long against {domain:.4g} m of sampled path: "
-                      "it oscillates between the data; use fewer basis functions (n_basis) or a smaller spacing")  # fmt: skip
-    deg = final_size - 1 if kind == "bernstein" else degree
-    dist = np.linalg.norm(_evaluate(seg, coords)[:, 0] - fit_x, axis=1)
-    n = fit_u.shape[0]
+    length_before = domain if window is not None else candidates[0][2].length
+    noise = None
     if recording is not None:
         moving = recording[3][recording[3] > 0.0]
         noise = float(np.sqrt(np.mean(moving**2))) if moving.size else 0.0
-    else:
+    tried = []
+    for kind, size, first in candidates[:MAX_FALLBACKS + 1]:
+        seg, final_size, coords, used_x, used_u = _finish(first, kind, size, degree, window, fit_u, fit_x, spacing,
+                                                          reparametrize_fit)  # fmt: skip
+        problem = _arc_length_problem(seg, domain, spacing, noise, fit_x, reparametrize_fit, arclength_samples,
+                                      step)  # fmt: skip
+        tried.append((problem, kind, size, seg, final_size, coords, used_x, used_u))
+        if problem is None:
+            break
+    problem, kind, size, seg, final_size, coords, used_x, used_u = min(
+        tried, key=lambda t: 0.0 if t[0] is None else t[0][0])  # fmt: skip
+    if problem is not None:
+        what = f"the {kind} fit (N = {size}) {problem[1]}"
+        if len(tried) > 1:
+            what += f" (the best of the {len(tried)} fits tried)"
+        if strict:
+            raise VFError(f"{what}: {problem[2]}, or strict=False to use it anyway")
+        warnings.warn(f"{what}; used anyway (strict=False)", VFWarning, stacklevel=3)
+    fit_u, fit_x = used_u, used_x
+    speed_error = _speed_error(seg)
+    deg = final_size - 1 if kind == "bernstein" else degree
+    dist = np.linalg.norm(_evaluate(seg, coords)[:, 0] - fit_x, axis=1)
+    n = fit_u.shape[0]
+    if noise is None:
         noise = float(np.sqrt(np.sum(dist**2) / max(n - size, 1)))
     report = FitReport(
         criterion=criterion,
