@@ -21,6 +21,7 @@ shipped in ``vf_envs/curves/data`` with the settings in :data:`SHIPPED`.
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import sys
@@ -34,8 +35,8 @@ import numpy as np
 from baselines._common import OneLineParser
 from baselines.profiles import sample_population
 from baselines.scripted import TeachingOperator
-from vf_envs import VFError
-from vf_envs.curves import Curve, Demonstration, library
+from vf_envs import VFError, VFWarning
+from vf_envs.curves import Curve, Demonstration, library, load_demonstration
 from vf_envs.envs.tasks import TeachingTask
 from vf_envs.envs.vf_env import VirtualFixtureEnv
 
@@ -223,8 +224,75 @@ def _parser() -> OneLineParser:
     p.add_argument("--duration", type=float, default=60.0, help="length of an interactive session [s]")
     p.add_argument("--ship", action="store_true",
                    help="regenerate the demonstrated curves shipped in vf_envs/curves/data (other options ignored)")  # fmt: skip
+    p.add_argument("--recording", type=Path, default=None,
+                   help="fit a recording of your own robot instead (CSV, .npy/.npz, MATLAB .mat, ROS 2 bag; see "
+                   "docs/demonstrations.md): writes its curve and a plot of the fit, no simulation")  # fmt: skip
+    p.add_argument("--field", default=None, help="with --recording: the entry or struct field holding the positions "
+                   "or poses (e.g. pos, O_T_EE, symbol_data.pos)")  # fmt: skip
+    p.add_argument("--index", type=int, default=None, help="with --recording: which recording of a .mat struct array "
+                   "(0-based)")  # fmt: skip
+    p.add_argument("--no-strict", action="store_true", help="with --recording: keep a fit whose |μ'| or length is out "
+                   "of tolerance, with a warning, instead of refusing it")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def plot_fit(demo: Demonstration, curve: Curve, path: Path) -> None:
+    """The recording and its fitted curve (the two axes that move most), and |μ'(s)| along the curve, as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vf_envs._io import atomic_write
+
+    axes = np.argsort(np.ptp(demo.points, axis=0))[::-1][:2]
+    s = np.linspace(0.0, curve.length, 4001)
+    mu = curve.position(s)
+    speed = np.linalg.norm(curve.d1(s), axis=1)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.5), width_ratios=(1, 1.2))
+    ax.plot(demo.points[:, axes[0]], demo.points[:, axes[1]], ".", color="0.65", ms=1.5, label="recording")
+    ax.plot(mu[:, axes[0]], mu[:, axes[1]], "-", color="C3", lw=1.2, label="μ(s)")
+    ax.plot(*mu[0, axes], "o", color="C2", label="s = 0")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"{'xyz'[axes[0]]} [m]")
+    ax.set_ylabel(f"{'xyz'[axes[1]]} [m]")
+    ax.legend(loc="best", fontsize=8)
+    bx.plot(s, speed - 1.0, color="C0")
+    bx.axhline(0.0, color="0.5", lw=0.8)
+    bx.set_xlabel("s [m]")
+    bx.set_ylabel("|μ'(s)| - 1")
+    report = curve.fit_report
+    fig.suptitle(f"{Path(demo.source).name}: L = {curve.length:.4f} m, {report.basis} N = {report.final_n_basis}, "
+                 f"residual max {1e3 * report.residual_max:.2f} mm", fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=110)
+    plt.close(fig)
+
+
+def _fit_recording(args: argparse.Namespace, stem: str) -> int:
+    """``--recording``: load a robot's own recording, fit it, write the curve and the plot."""
+    import warnings
+
+    demo = load_demonstration(args.recording, field=args.field, index=args.index)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", VFWarning)
+        try:
+            curve = Curve.from_demonstration(demo, args.spacing, strict=not args.no_strict)
+        except VFError as exc:  # the library's keyword, as this command spells it
+            raise VFError(str(exc).replace("strict=False", "--no-strict")) from None
+    curve_path = args.out / f"{stem}_curve.npz"
+    plot_path = args.out / f"{stem}_fit.png"
+    curve.save(curve_path)
+    plot_fit(demo, curve, plot_path)
+    for w in caught:
+        print(f"vf-demo: warning: {w.message}", file=sys.stderr)
+    print(f"recording: {len(demo)} points from {demo.source}" + (f" ({demo.layout})" if demo.layout else ""))
+    print(f"curve: {_summary(curve)} -> {curve_path}")
+    print(f"plot of the fit -> {plot_path}")
+    print(f"use it: gym.make('vf_envs/TargetFollowing-v1', curve={str(curve_path)!r})")
+    return 0
 
 
 def _summary(curve: Curve) -> str:
@@ -250,9 +318,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.ship:
             return _ship(not args.no_progress)
-        stem = args.name or Path(str(args.shape)).stem
+        stem = args.name or Path(str(args.recording if args.recording is not None else args.shape)).stem
         if stem in ("", ".", "..") or Path(stem).name != stem or "/" in stem or "\\" in stem:
             raise VFError(f"--name must be a file stem inside --out (no directory), got {stem!r}")
+        if args.recording is None and (args.field is not None or args.index is not None or args.no_strict):
+            raise VFError("--field, --index and --no-strict apply to --recording")
+        if args.recording is not None:
+            if args.interactive:
+                raise VFError("--recording fits a file; --interactive records a new demonstration: pass one of them")
+            return _fit_recording(args, stem)
         if args.interactive:
             demo = record_interactive(args.shape, args.duration)
         else:

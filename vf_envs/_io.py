@@ -9,7 +9,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write", "check_regular_file", "json_safe", "make_shareable", "read_text_lines"]
+__all__ = ["atomic_write", "check_regular_file", "json_safe", "make_shareable", "npz_declared_bytes", "read_npz",
+           "read_text_lines"]
 
 
 def make_shareable(path: str | os.PathLike[str]) -> None:
@@ -61,6 +62,45 @@ def check_regular_file(path: str | os.PathLike[str], max_bytes: int) -> int:
     if info.st_size > max_bytes:
         raise VFError(f"{str(path)!r} has {info.st_size} bytes, more than the {max_bytes} allowed")
     return info.st_size
+
+
+def npz_declared_bytes(source) -> int:
+    """The bytes the members of a zip (``.npz``) file or file object declare, read from its directory only.
+
+    Nothing is inflated: a small archive that declares gigabytes is refused before it costs them.
+    Raises ``OSError`` or ``zipfile.BadZipFile`` for what is not a zip file.
+    """
+    import zipfile
+
+    with zipfile.ZipFile(source) as archive:
+        return sum(info.file_size for info in archive.infolist())
+
+
+def read_npz(path: str | os.PathLike[str], max_bytes: int, what: str = "file") -> dict:
+    """Every array of the ``.npz`` file ``path``, checked before it is read; else a one-line ``VFError``.
+
+    A regular file of at most ``max_bytes`` (:func:`check_regular_file`) whose members declare at most
+    ``max_bytes`` in all (:func:`npz_declared_bytes`); nothing is unpickled. The message names the file
+    and the kind of problem, never its content.
+    """
+    import zipfile
+
+    import numpy as np
+
+    from vf_envs.errors import VFError
+
+    check_regular_file(path, max_bytes)
+    try:
+        declared = npz_declared_bytes(path)
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise VFError(f"{str(path)!r} is not a readable .npz {what} ({type(exc).__name__})") from None
+    if declared > max_bytes:
+        raise VFError(f"{str(path)!r} declares {declared} bytes of arrays, more than a {what} can have ({max_bytes})")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise VFError(f"{str(path)!r} is not a readable .npz {what} ({type(exc).__name__})") from None
 
 
 def read_text_lines(path: str | os.PathLike[str]) -> list[str]:

@@ -387,7 +387,7 @@ def test_rosbag_unknown_or_unsupported_topic_lists_the_topics(two_pose_bag, topi
 @needs_rosbags
 @pytest.mark.parametrize("option", [{"columns": ["x", "y", "z"]}, {"columns": [0, 1]}, {"time_column": "t"}])
 def test_rosbag_refuses_csv_options(two_pose_bag, option):
-    _raises_naming(two_pose_bag, load_demonstration, two_pose_bag, topic="/arm/pose", contains=("CSV",), **option)
+    _raises_naming(two_pose_bag, load_demonstration, two_pose_bag, topic="/arm/pose", contains=("CSV files",), **option)
 
 
 # ------------------------------------------------------------ Curve.save/load

@@ -19,7 +19,6 @@ import json
 import math
 import os
 import warnings
-import zipfile
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -27,11 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from vf_envs._io import atomic_write, check_regular_file, json_safe, read_text_lines
+from vf_envs._io import atomic_write, check_regular_file, json_safe, read_npz, read_text_lines
 from vf_envs._validation import choice, integer, points_array, positive_float, real_array, times_array, vector3
 from vf_envs.curves import _kernels
 from vf_envs.curves.bases import BezierSegments
-from vf_envs.curves.demonstration import Demonstration, read_csv_table
+from vf_envs.curves.demonstration import MAX_DEMONSTRATION_BYTES, Demonstration, read_csv_table
 from vf_envs.curves.fitting import FitReport, _project_on_curve, fit_points, recording_noise
 from vf_envs.curves.sampling import MAX_SAMPLES, spatial_sampling
 from vf_envs.errors import VFError
@@ -500,21 +499,8 @@ class Curve:
         path = Path(path)
         if not path.exists() and not path.is_symlink():
             raise VFError(f"no curve file at {str(path)!r}")
-        check_regular_file(path, MAX_CURVE_FILE_BYTES)  # a FIFO or a device is refused before it is opened
-        try:
-            with zipfile.ZipFile(path) as archive:  # what the members declare, before any is inflated
-                declared = sum(info.file_size for info in archive.infolist())
-        except (OSError, zipfile.BadZipFile) as exc:
-            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from exc
-        if declared > MAX_CURVE_FILE_BYTES:
-            raise VFError(f"{str(path)!r} declares {declared} bytes of arrays, more than a curve can have "
-                          f"({MAX_CURVE_FILE_BYTES})")  # fmt: skip
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from exc
-        return cls._from_arrays(arrays, str(path))
+        # a FIFO or a device is refused before it is opened, a declared size before anything is inflated
+        return cls._from_arrays(read_npz(path, MAX_CURVE_FILE_BYTES, "curve"), str(path))
 
     @classmethod
     def _from_arrays(cls, arrays: dict[str, np.ndarray], where: str) -> Curve:
@@ -592,8 +578,9 @@ class Curve:
         reads more layouts.
         """
         path = Path(path)
-        if not path.is_file():
+        if not path.exists() and not path.is_symlink():
             raise VFError(f"no curve file at {str(path)!r}")
+        check_regular_file(path, MAX_DEMONSTRATION_BYTES)
         lines = read_text_lines(path)
         if lines and lines[0].strip() == _CSV_MAGIC:
             if spacing is not None or fit:

@@ -393,8 +393,12 @@ def resolve_curve(spec: Any, spacing: float = 0.005) -> Curve:
 
 
 def _is_saved_curve(path: Path) -> bool:
+    """Whether the ``.npz`` file holds a saved curve: from its zip directory only, once it is a regular file."""
+    if not path.is_file():
+        return False  # load_demonstration says what it is
     try:
-        with np.load(path, allow_pickle=False) as data:
-            return "meta" in data.files and "control_points" in data.files
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+    except (OSError, zipfile.BadZipFile):
         return False  # load_demonstration reports what is wrong with it
+    return {"meta.npy", "control_points.npy"} <= names
