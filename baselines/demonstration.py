@@ -226,7 +226,7 @@ def _parser() -> OneLineParser:
                    help="regenerate the demonstrated curves shipped in vf_envs/curves/data (other options ignored)")  # fmt: skip
     p.add_argument("--recording", type=Path, default=None,
                    help="fit a recording of your own robot instead (CSV, .npy/.npz, MATLAB .mat, ROS 2 bag; see "
-                   "docs/demonstrations.md): writes its curve and a plot of the fit, no simulation")  # fmt: skip
+                   "docs/guides/demonstration.md): writes its curve and a plot of the fit, no simulation")  # fmt: skip
     p.add_argument("--field", default=None, help="with --recording: the entry or struct field holding the positions "
                    "or poses (e.g. pos, O_T_EE, symbol_data.pos)")  # fmt: skip
     p.add_argument("--index", type=int, default=None, help="with --recording: which recording of a .mat struct array "

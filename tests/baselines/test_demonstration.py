@@ -259,6 +259,51 @@ def test_cli_errors_are_one_line(tmp_path, capsys, case):
     assert blocker.read_text() == "not a directory\n"
 
 
+# ---------------------------------------------------- --recording: a robot's own file
+RECORDING = Path(__file__).resolve().parents[1] / "data" / "panda_comanipulation" / "symbol_17.mat"
+
+
+def test_cli_fits_a_recording_of_ones_own_robot(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert demonstration.main(["--recording", str(RECORDING), "--index", "4", "--field", "pos", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["symbol_17_curve.npz", "symbol_17_fit.png"]
+    curve = Curve.load(out / "symbol_17_curve.npz")
+    expected = Curve.from_demonstration(load_demonstration(RECORDING, index=4), 0.005)
+    assert curve.length == expected.length
+    assert (out / "symbol_17_fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    printed = capsys.readouterr().out
+    assert "symbol_data(5)" in printed and "read transposed" in printed and str(out / "symbol_17_curve.npz") in printed
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ([], "holds 6 recordings"),
+        (["--index", "2", "--spacing", "0.0015"], "--no-strict"),
+        (["--index", "0", "--field", "nope"], "no numeric variable or struct field 'nope'"),
+        (["--index", "0", "--interactive"], "pass one of them"),
+    ],
+    ids=["no-index", "refused-fit", "bad-field", "interactive"],
+)
+def test_cli_recording_errors_are_one_line(tmp_path, capsys, extra, message):
+    assert demonstration.main(["--recording", str(RECORDING), "--out", str(tmp_path / "out"), *extra]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_recording_options_need_a_recording(tmp_path, capsys):
+    assert demonstration.main(["--shape", "arc", "--field", "pos", "--out", str(tmp_path)]) == 2
+    assert "apply to --recording" in capsys.readouterr().err
+
+
+def test_cli_keeps_a_refused_fit_with_no_strict(tmp_path, capsys):
+    args = ["--recording", str(RECORDING), "--index", "2", "--spacing", "0.0015", "--no-strict", "--out", str(tmp_path)]
+    assert demonstration.main(args) == 0
+    assert "used anyway" in capsys.readouterr().err
+    assert Curve.load(tmp_path / "symbol_17_curve.npz").fit_report.speed_error > 5e-3
+
+
 # --------------------------------------------------------- record_interactive
 _INTERACTIVE = textwrap.dedent(
     """

@@ -6,7 +6,7 @@ behind -- positions [m] and, usually, their time stamps [s] -- and what
 (paper Sec. II-A). :func:`load_demonstration` dispatches on the file's
 extension (checked against its first bytes; an unknown extension is refused
 without reading the file) and reads these layouts (:data:`LAYOUTS`, one line
-each in docs/demonstrations.md):
+each in docs/guides/demonstration.md):
 
 * **CSV** (``.csv``, ``.txt``), with or without a header line. With a
   header, the columns are chosen by name (default ``x, y, z`` and the time
@@ -80,7 +80,7 @@ POSITION_NAMES = ("points", "positions", "position", "pos", "x")
 POSE_NAMES = ("o_t_ee", "pose", "poses", "transforms")
 TIME_NAMES = ("times", "time", "t", "timestamps", "stamps")
 
-#: One line per layout :func:`load_demonstration` recognises (docs/demonstrations.md lists them).
+#: One line per layout :func:`load_demonstration` recognises (docs/guides/demonstration.md lists them).
 LAYOUTS = {
     "csv": "CSV with a header x, y[, z][, t] (or columns=), or 2-4 unnamed columns [t,] x, y[, z]",
     "npy": ".npy of shape (n, 2), (n, 3), (n, 4) = [t, x, y, z], (n, 16) or (n, 4, 4) poses",
