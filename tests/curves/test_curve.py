@@ -200,8 +200,10 @@ def test_compiled_evaluator_matches_scipy_reference(wiggle_curves, name):
 def test_compiled_evaluator_matches_reference_on_library_curves(make):
     curve = make()
     s = _coords_with_edges(curve, n=4001)
-    for got, ref in zip(curve.evaluate(s), evaluate_reference(curve.segments, s)):
-        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    seg = curve.segments
+    for got, ref, control in zip(curve.evaluate(s), evaluate_reference(seg, curve.wrap(s)), (seg.c0, seg.c1, seg.c2)):
+        # a closed curve is evaluated mod L; rounding as in test_compiled_evaluator_matches_scipy_reference
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * max(np.abs(ref).max(), np.abs(control).max()))
 
 
 def test_compiled_evaluator_matches_reference_for_largest_bernstein_basis():

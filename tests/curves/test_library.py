@@ -14,9 +14,9 @@ from vf_envs.errors import VFError
 DOCUMENTED = {
     "arc": (0.310, 10.0, 10.0),
     "monitor_path": (3.500, 0.0, 31.0),
-    "circle": (0.625, 10.0, 10.0),
-    "ellipse": (0.965, 2.5, 20.0),
-    "figure_eight": (1.215, 0.0, 24.0),
+    "circle": (0.628, 10.0, 10.0),
+    "ellipse": (0.969, 2.5, 20.0),
+    "figure_eight": (1.219, 0.0, 24.0),
     "helix": (0.945, 19.8, 19.8),
     "corner_path": (0.595, 0.0, 350.0),
 }

@@ -36,6 +36,8 @@ __all__ = [
     "evaluate_reference",
     "fit_bernstein",
     "fit_bspline",
+    "fit_periodic",
+    "periodic_tiling",
     "spline_segments",
 ]
 
@@ -186,6 +188,57 @@ def fit_bspline(s: np.ndarray, samples: np.ndarray, n_basis: int, degree: int = 
     knots = np.concatenate([np.zeros(degree), breaks, np.full(degree, length)])
     spline = si.make_lsq_spline(s, samples, knots, k=degree)
     return spline_segments(spline)
+
+
+def fit_periodic(s: np.ndarray, samples: np.ndarray, n_segments: int, degree: int, period: float) -> BezierSegments:
+    """Least-squares periodic B-spline fit on uniform knots over one period [0, period), as Bézier segments.
+
+    The basis: the ``n_segments`` B-splines of degree ``degree`` on knots ``period / n_segments`` apart, wrapped
+    round the period (the last ``degree`` of an open basis on the knots extended by ``degree`` intervals each side
+    are the first ones again), so that μ and its first ``degree - 1`` derivatives agree at 0 and ``period``: the
+    seam of a closed curve is as smooth as anywhere else (C⁴ at the default quintic).
+
+    Args:
+        s: (M,) coordinates in [0, period) [m] (any order).
+        samples: (M, 3) positions [m].
+        n_segments: knot intervals = basis functions, >= degree + 1.
+        degree: 3, 4 or 5.
+        period: the length of the parameter domain [m].
+    """
+    if degree not in (3, 4, 5):
+        raise VFError(f"B-spline degree must be 3, 4 or 5 (C² or smoother), got {degree}")
+    if n_segments < degree + 1:
+        raise VFError(f"a periodic degree-{degree} B-spline needs >= {degree + 1} basis functions, got {n_segments}")
+    _check_samples(s, samples, n_segments)
+    h = period / n_segments
+    knots = np.arange(-degree, n_segments + degree + 1) * h
+    u = np.mod(np.asarray(s, dtype=np.float64), period)
+    open_basis = si.BSpline.design_matrix(u, knots, degree).toarray()  # (M, n_segments + degree)
+    folded = open_basis[:, :n_segments].copy()
+    folded[:, :degree] += open_basis[:, n_segments:]
+    weights, *_ = sl.lstsq(folded, samples)
+    coefficients = weights[np.arange(n_segments + degree) % n_segments]
+    per_axis = [si.PPoly.from_spline((knots, coefficients[:, d], degree)) for d in range(3)]
+    x = per_axis[0].x
+    inside = (x[:-1] >= -1e-12 * period) & (x[1:] <= period * (1.0 + 1e-12))  # the intervals of [0, period]
+    breaks = np.concatenate([x[:-1][inside], [x[1:][inside][-1]]])
+    breaks[0], breaks[-1] = 0.0, period
+    coeffs = np.stack([p.c[:, inside] for p in per_axis], axis=-1)
+    bpoly = si.BPoly.from_power_basis(si.PPoly(coeffs, breaks))
+    return BezierSegments.from_control_points(breaks, np.transpose(bpoly.c, (1, 0, 2)))
+
+
+def periodic_tiling(seg: BezierSegments, copies_before: int = 1, copies_after: int = 1) -> BezierSegments:
+    """A closed curve's one-period segments repeated: over [-k L, (1 + m) L] for k, m copies before and after.
+
+    The compiled kernels evaluate within a segment table, so a closed curve gives them this one, on which a
+    phase just past the seam, or an LQT window that spans it, finds the same μ as s mod L.
+    """
+    period = seg.length
+    shifts = np.arange(-copies_before, copies_after + 1) * period
+    breaks = np.concatenate([seg.breaks[:-1] + d for d in shifts] + [[seg.breaks[-1] + shifts[-1]]])
+    c0 = np.concatenate([seg.c0] * shifts.shape[0])
+    return BezierSegments.from_control_points(breaks, c0)
 
 
 def spline_segments(spline: si.BSpline) -> BezierSegments:

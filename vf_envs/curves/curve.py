@@ -29,7 +29,7 @@ import numpy as np
 from vf_envs._io import atomic_write, check_regular_file, json_safe, read_npz, read_text_lines
 from vf_envs._validation import choice, integer, points_array, positive_float, real_array, times_array, vector3
 from vf_envs.curves import _kernels
-from vf_envs.curves.bases import BezierSegments
+from vf_envs.curves.bases import BezierSegments, periodic_tiling
 from vf_envs.curves.demonstration import MAX_DEMONSTRATION_BYTES, Demonstration, read_csv_table
 from vf_envs.curves.fitting import FitReport, _project_on_curve, fit_points, recording_noise
 from vf_envs.curves.sampling import MAX_SAMPLES, spatial_sampling
@@ -132,6 +132,12 @@ class Curve:
         fit_report: :class:`~vf_envs.curves.FitReport`, what the fit did.
         source: where the curve came from (a file, a library name, ...).
         segments: the Bézier representation used by the evaluators.
+        closed: a closed curve (``from_points(closed=True)``): μ(s + L) = μ(s),
+            C⁴ across the seam at s = 0 = L; every method takes any s and
+            evaluates it mod L, and :meth:`closest` finds points across the
+            seam. ``kernel_segments`` is the table the compiled kernels get
+            (three periods, so that a phase or an LQT window past the seam
+            needs no wrapping inside them).
     """
 
     def __init__(
@@ -147,8 +153,10 @@ class Curve:
         *,
         fit_report: FitReport | None = None,
         source: str = "",
+        closed: bool = False,
     ) -> None:
         self.segments = segments
+        self.closed = bool(closed)
         self.samples = _readonly(samples)
         self.sample_s = _readonly(sample_s)
         self.sample_times = None if sample_times is None else _readonly(sample_times)
@@ -184,6 +192,7 @@ class Curve:
         sampling: str = "chord",
         reparametrize: bool = True,
         strict: bool = True,
+        closed: bool = False,
         source: str = "points",
     ) -> Curve:
         """Spatially sample a recorded path and fit a basis to it (eqs. 1-3).
@@ -224,16 +233,30 @@ class Curve:
                 next candidates by GCV score are tried, and if none passes a
                 ``VFError`` names the worst place (s and the value). False:
                 the best of them is used with a ``VFWarning``.
+            closed: the recording traces a closed path (it comes back to
+                within ``CLOSE_TOLERANCE`` Δ of its start, possibly going on
+                past it): the curve is a periodic B-spline, C⁴ across the
+                seam, s taken mod L everywhere (:attr:`closed`). The samples
+                end where the path returns to its start; the recording past
+                that point is averaged in with the start.
             source: provenance recorded in the curve and its saved file.
         """
         pts = points_array(points)
         spacing = positive_float("spacing", spacing)
         opts = _fit_options(basis, n_basis, degree, tolerance, reparametrize, strict)
+        if not isinstance(closed, (bool, np.bool_)):
+            raise VFError(f"closed must be True or False, got {closed!r}")
         ss = spatial_sampling(pts, spacing, times, method=sampling)
         recording = (pts, np.arange(pts.shape[0], dtype=np.float64), ss.index, recording_noise(pts))
-        seg, report, _, _ = fit_points(ss.s, ss.points, spacing=spacing, recording=recording,
-                                       arclength_samples=sampling == "arclength", **opts)  # fmt: skip
-        return cls._assemble(seg, report, ss.points, ss.s, spacing, ss.times, source)
+        samples, chord_s, sample_times, period = ss.points, ss.s, ss.times, None
+        if closed:
+            m, period = _one_lap(samples, spacing, source)
+            samples, chord_s = samples[:m], chord_s[:m]
+            sample_times = None if sample_times is None else sample_times[:m]
+            recording = (pts, recording[1], ss.index[:m], recording[3])
+        seg, report, _, _ = fit_points(chord_s, samples, spacing=spacing, recording=recording,
+                                       arclength_samples=sampling == "arclength", period=period, **opts)  # fmt: skip
+        return cls._assemble(seg, report, samples, chord_s, spacing, sample_times, source, closed=bool(closed))
 
     @classmethod
     def from_samples(
@@ -289,18 +312,32 @@ class Curve:
         return cls.from_points(demonstration.points, spacing, times=demonstration.times, **fit)
 
     @classmethod
-    def _assemble(cls, seg, report, samples, chord_s, spacing, times, source) -> Curve:
+    def _assemble(cls, seg, report, samples, chord_s, spacing, times, source, closed=False) -> Curve:
         """The curve object: the samples placed at their foot points on the final fit."""
         guess = np.clip(chord_s * (report.length / max(report.length_before, 1e-300)), 0.0, seg.length)
-        foot = _project_on_curve(seg, samples, guess, window=2.0 * spacing)
+        if closed:  # the feet round the seam, on three periods, kept within [0, L] in the samples' order
+            foot = _project_on_curve(periodic_tiling(seg), samples, guess + seg.length, window=2.0 * spacing)
+            foot = np.clip(foot - seg.length, 0.0, seg.length)
+        else:
+            foot = _project_on_curve(seg, samples, guess, window=2.0 * spacing)
         sample_s = np.maximum.accumulate(np.where(np.isfinite(foot), foot, guess))
         return cls(seg, samples, sample_s, spacing, report.basis, report.final_n_basis, report.degree, times,
-                   fit_report=report, source=source)  # fmt: skip
+                   fit_report=report, source=source, closed=closed)  # fmt: skip
+
+    @cached_property
+    def kernel_segments(self) -> BezierSegments:
+        """The segments the compiled kernels evaluate: ``segments``, or for a closed curve three periods of them."""
+        return periodic_tiling(self.segments) if self.closed else self.segments
+
+    def wrap(self, s: Any) -> np.ndarray:
+        """The phase taken mod L on a closed curve (into [0, L)); on an open one, s as given."""
+        s_arr = self._coords(s)
+        return np.mod(s_arr, self.length) if self.closed else s_arr
 
     # ------------------------------------------------------------- evaluation
     def evaluate(self, s: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(μ(s), μ'(s), μ''(s)) in one pass; each of shape shape(s) + (3,)."""
-        s_arr = self._coords(s)
+        s_arr = self.wrap(s)
         flat = s_arr.reshape(-1)
         out = np.empty((flat.shape[0], 3, 3))
         seg = self.segments
@@ -322,7 +359,7 @@ class Curve:
 
     def d3(self, s: Any) -> np.ndarray:
         """μ'''(s) [1/m²]; zero outside [0, L] (linear extension)."""
-        s_arr = self._coords(s)
+        s_arr = self.wrap(s)
         inside = np.clip(s_arr, 0.0, self.length)
         out = self.segments.reference(3)(inside)
         out[(s_arr < 0.0) | (s_arr > self.length)] = 0.0
@@ -397,6 +434,13 @@ class Curve:
     def _grid(self) -> tuple[np.ndarray, np.ndarray]:
         n = max(65, math.ceil(self.length / (0.5 * self.spacing)) + 1)
         s = np.linspace(0.0, self.length, n)
+        if self.closed:  # one step beyond each end, so that a minimum at the seam is bracketed from both sides
+            step = s[1] - s[0]
+            s = np.concatenate([[-step], s, [self.length + step]])
+            out = np.empty((s.shape[0], 3, 3))
+            seg = self.kernel_segments
+            _kernels.eval_many(seg.breaks, seg.h0, seg.h1, seg.h2, s, out)
+            return s, np.ascontiguousarray(out[:, 0])
         return s, self.position(s)
 
     def closest(self, x: Any, tie_tolerance: float = TIE_TOLERANCE) -> ClosestPoint:
@@ -416,14 +460,16 @@ class Curve:
         x = vector3("x", x)
         tie_tolerance = positive_float("tie_tolerance", tie_tolerance)
         s_grid, p_grid = self._grid
-        seg, cand_s, cand_d = self.segments, np.empty(_kernels.NEAREST_CAP), np.empty(_kernels.NEAREST_CAP)
+        seg, cand_s, cand_d = self.kernel_segments, np.empty(_kernels.NEAREST_CAP), np.empty(_kernels.NEAREST_CAP)
         k, flat = _kernels.nearest_candidates(seg.breaks, seg.h0, seg.h1, seg.h2, s_grid, p_grid, x, tie_tolerance,
                                               self._refine_tolerance, cand_s, cand_d)  # fmt: skip
+        if self.closed:
+            cand_s[:k] = np.mod(cand_s[:k], self.length)
         step = s_grid[1] - s_grid[0]
         best_s, best_d = float(cand_s[0]), float(cand_d[0])
         ties = [best_s]
         for d, s_c in zip(cand_d[1:k], cand_s[1:k]):
-            if d - best_d <= tie_tolerance and all(abs(s_c - t) > 2.0 * step for t in ties):
+            if d - best_d <= tie_tolerance and all(self._apart(s_c, t) > 2.0 * step for t in ties):
                 ties.append(float(s_c))
         return ClosestPoint(
             s=best_s,
@@ -446,10 +492,15 @@ class Curve:
         if not np.isfinite(pts).all():
             raise VFError("points must be finite")
         s_grid, p_grid = self._grid
-        seg, out = self.segments, np.empty(pts.shape[0])
+        seg, out = self.kernel_segments, np.empty(pts.shape[0])
         _kernels.nearest_many(seg.breaks, seg.h0, seg.h1, seg.h2, s_grid, p_grid, np.ascontiguousarray(pts), TIE_TOLERANCE,
                               self._refine_tolerance, out)  # fmt: skip
-        return out
+        return np.mod(out, self.length) if self.closed else out
+
+    def _apart(self, a: float, b: float) -> float:
+        """|a - b|, round the seam for a closed curve."""
+        d = abs(a - b)
+        return min(d, self.length - d) if self.closed else d
 
     @property
     def _refine_tolerance(self) -> float:
@@ -475,6 +526,7 @@ class Curve:
             "degree": self.degree,
             "source": self.source,
             "fit_report": self.fit_report.as_dict(),
+            "closed": self.closed,
         }
         arrays = {
             "meta": np.array(json.dumps(json_safe(meta))),
@@ -536,8 +588,11 @@ class Curve:
             spacing, basis, n_basis, degree = meta["spacing"], meta["basis"], meta["n_basis"], meta["degree"]
             _check_stored_fit(spacing, basis, n_basis, degree, breaks, c0, samples, sample_s)
             seg = BezierSegments.from_control_points(breaks, c0)
+            closed = meta.get("closed", False)  # files written before closed curves existed hold open ones
+            if not isinstance(closed, bool):
+                raise ValueError(f"closed must be true or false, got {str(closed)[:20]}")
             curve = cls(seg, samples, sample_s, float(spacing), basis, n_basis, degree, times, fit_report=report,
-                        source=str(meta.get("source", "")))  # fmt: skip
+                        source=str(meta.get("source", "")), closed=closed)  # fmt: skip
         except (KeyError, TypeError, ValueError) as exc:
             raise VFError(f"{where!r}: damaged curve file ({str(exc)[:200]})") from exc
         off = float(np.max(np.linalg.norm(curve.position(sample_s) - samples, axis=1)))
@@ -622,8 +677,38 @@ class Curve:
     def __repr__(self) -> str:
         return (
             f"Curve(length={self.length:.4g} m, spacing={self.spacing:g} m, basis={self.basis!r}, "
-            f"n_basis={self.n_basis}, fit_residual={self.fit_residual:.2g} m)"
+            f"n_basis={self.n_basis}, fit_residual={self.fit_residual:.2g} m{', closed' if self.closed else ''})"
         )
+
+
+#: A closed recording must come back to within this many spacings Δ of its first sample.
+CLOSE_TOLERANCE = 2.0
+
+
+def _one_lap(samples: np.ndarray, spacing: float, source: str) -> tuple[int, float]:
+    """(samples in one lap, the period: the last one's chord coordinate plus the closing chord) of a closed path.
+
+    The lap ends where the path, having left its start by more than 3Δ, first comes back within Δ of it heading
+    the way it started (within 60°: a figure-eight passes its start crosswise halfway), the samples from there on
+    left out (a recording that goes on past the start); else at the last sample, which must be within
+    :data:`CLOSE_TOLERANCE` Δ of the first.
+    """
+    gap = np.linalg.norm(samples - samples[0], axis=1)
+    left = np.flatnonzero(gap > 3.0 * spacing)
+    if left.size == 0 or samples.shape[0] < 4:
+        raise VFError(f"{source or 'the recording'}: a closed curve must leave its start by more than 3Δ = "
+                      f"{3 * spacing:.3g} m; it stays within {gap.max():.3g} m")  # fmt: skip
+    steps = np.diff(samples, axis=0)
+    heading = steps / np.maximum(np.linalg.norm(steps, axis=1, keepdims=True), 1e-300)
+    along = np.concatenate([[0.0], heading @ heading[0]])  # the heading into each sample against the first
+    back = np.flatnonzero((gap[left[0]:] <= spacing) & (along[left[0]:] > 0.5))
+    m = int(left[0] + back[0]) if back.size else samples.shape[0]
+    closing = float(gap[m - 1])
+    if closing > CLOSE_TOLERANCE * spacing:
+        raise VFError(f"{source or 'the recording'} does not come back to its start: it ends {closing:.3g} m from it "
+                      f"(a closed curve needs {CLOSE_TOLERANCE:g} Δ = {CLOSE_TOLERANCE * spacing:.3g} m at most); "
+                      "pass closed=False for an open curve")  # fmt: skip
+    return m, float((m - 1) * spacing + closing)
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:

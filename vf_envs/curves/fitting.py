@@ -57,7 +57,15 @@ import numpy as np
 import scipy.interpolate as si
 
 from vf_envs.curves import _kernels
-from vf_envs.curves.bases import MAX_BERNSTEIN_BASIS, BezierSegments, fit_bernstein, fit_bspline, spline_segments
+from vf_envs.curves.bases import (
+    MAX_BERNSTEIN_BASIS,
+    BezierSegments,
+    fit_bernstein,
+    fit_bspline,
+    fit_periodic,
+    periodic_tiling,
+    spline_segments,
+)
 from vf_envs.errors import VFError, VFWarning
 
 __all__ = [
@@ -194,6 +202,17 @@ def _gcv_candidates(basis: str, length: float, resolution: float, degree: int, n
     if basis in ("auto", "bernstein"):  # N functions resolve about L/N; as many as a quintic spline at that interval
         largest = min(MAX_BERNSTEIN_BASIS, max(6, _bspline_size(length, resolution, 5)))
         out += [("bernstein", k) for k in range(6, largest + 1) if 2 * k <= n]
+    if basis == "periodic":  # a closed curve: n knot intervals round the period, n basis functions
+        interval = length / 2.0
+        while True:
+            size = max(degree + 1, math.ceil(length / max(interval, resolution) - 1e-9))
+            if 2 * size > n:
+                break
+            if not out or out[-1] != ("periodic", size):
+                out.append(("periodic", size))
+            if interval <= resolution:
+                break
+            interval /= _KNOT_RATIO
     if basis in ("auto", "bspline"):
         interval = length / 2.0
         while True:
@@ -211,6 +230,8 @@ def _gcv_candidates(basis: str, length: float, resolution: float, degree: int, n
 def _fit(kind: str, u: np.ndarray, y: np.ndarray, size: int, degree: int, length: float) -> BezierSegments:
     if kind == "bernstein":
         return fit_bernstein(u, y, size, length)
+    if kind == "periodic":
+        return fit_periodic(u, y, size, degree, length)
     return fit_bspline(u, y, size, degree, length)
 
 
@@ -230,6 +251,8 @@ def _select(u, y, length, *, basis, spacing, degree, n_basis, tolerance, resolut
     n = u.shape[0]
     if n_basis is not None:
         kind = basis if basis != "auto" else ("bernstein" if n_basis <= max(AUTO_BERNSTEIN_SIZES) else "bspline")
+        if kind == "periodic" and n_basis < degree + 1:
+            raise VFError(f"a closed degree-{degree} curve needs n_basis >= {degree + 1}, got {n_basis}")
         return [(kind, n_basis, _fit(kind, u, y, n_basis, degree, length))], "n_basis", ()
     scores: list[tuple[str, int, float]] = []
     if tolerance is not None:
@@ -261,10 +284,19 @@ def _tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores):
 
     def attempt(kind, size):
         seg = _fit(kind, u, y, size, degree, length)
-        worst = float(np.max(np.linalg.norm(_evaluate(seg, u)[:, 0] - y, axis=1)))
+        worst = float(np.max(np.linalg.norm(_evaluate(seg, np.mod(u, length) if kind == "periodic" else u)[:, 0] - y,
+                                            axis=1)))  # fmt: skip
         scores.append((kind, size, worst))
         return seg, worst
 
+    if basis == "periodic":
+        interval = DEFAULT_SEGMENT_LENGTH
+        while True:
+            size = min(n, max(degree + 1, math.ceil(length / interval - 1e-9)))
+            seg, worst = attempt("periodic", size)
+            if worst <= tolerance or interval / 2 < 2 * spacing or size == n:
+                return "periodic", size, seg
+            interval /= 2
     if basis in ("auto", "bernstein"):
         last = None
         for size in AUTO_BERNSTEIN_SIZES:
@@ -321,9 +353,13 @@ def reparametrize(seg: BezierSegments, kind: str, size: int, degree: int,
 
     def resample(n_functions: int) -> tuple[np.ndarray, np.ndarray]:  # >= 4 noise-free points per function
         s = np.linspace(0.0, length, max(400, math.ceil(length / _REPARAM_STEP), 4 * n_functions) + 1)
+        if kind == "periodic":  # one period: s = L is s = 0
+            s = s[:-1]
         return s, _evaluate(seg, np.clip(u_of_s(s + start), lo, hi))[:, 0]
 
-    if kind == "bernstein":
+    if kind == "periodic":
+        sizes = [size * 2**k for k in range(4)]
+    elif kind == "bernstein":
         sizes = [size] + list(range(min(size + 4, MAX_BERNSTEIN_BASIS), MAX_BERNSTEIN_BASIS + 1, 4))
         sizes += [] if sizes[-1] == MAX_BERNSTEIN_BASIS else [MAX_BERNSTEIN_BASIS]
     else:
@@ -513,6 +549,10 @@ def _finish(first, kind, size, degree, window, fit_u, fit_x, spacing, reparametr
     if window is not None:  # the binned points beyond the samples are not on the curve
         keep = (fit_u >= window[0]) & (fit_u <= window[1])
         fit_u, fit_x = fit_u[keep], fit_x[keep]
+    if kind == "periodic":  # round the seam on the curve tiled over three periods, then back into [0, L)
+        guess = np.mod(s_of_u(fit_u), seg.length)
+        coords = _project_on_curve(periodic_tiling(seg), fit_x, guess + seg.length, window=spacing) - seg.length
+        return seg, final_size, np.mod(np.where(np.isfinite(coords), coords, guess), seg.length), fit_x, fit_u
     guess = np.clip(s_of_u(fit_u), 0.0, seg.length)
     coords = _project_on_curve(seg, fit_x, guess, window=spacing)
     return seg, final_size, np.where(np.isfinite(coords), coords, guess), fit_x, fit_u
@@ -568,6 +608,7 @@ def fit_points(
     reparametrize_fit: bool = True,
     strict: bool = True,
     arclength_samples: bool = False,
+    period: float | None = None,
 ) -> tuple[BezierSegments, FitReport, np.ndarray, np.ndarray]:
     """Fit data (or a recording) and re-parametrise by arc length.
 
@@ -588,11 +629,18 @@ def fit_points(
             (:data:`SPEED_LIMIT`, :func:`length_tolerance`); False: warn (:class:`VFWarning`) and use it.
         arclength_samples: the samples are Δ apart in arc length (``sampling="arclength"``), not as chords:
             the length check compares L itself with (M - 1) Δ.
+        period: a closed curve: the length of the parameter domain [m], the last sample's coordinate plus the
+            closing chord back to the first; the fit is a periodic B-spline (``basis`` must be "auto" or
+            "bspline"), the recording's points beyond the last sample are those of the closing chord.
 
     Returns:
         (segments, report, the fitted points, their coordinates on the final curve).
     """
     domain = float(data_u[-1])
+    if period is not None:
+        if basis == "bernstein":
+            raise VFError("a closed curve is fitted with periodic B-splines: basis='bernstein' cannot close it")
+        basis, domain = "periodic", float(period)
     select = {"basis": basis, "spacing": spacing, "degree": degree}
     window = None
     step = 0.0  # the recording's median step [m]
@@ -614,13 +662,24 @@ def fit_points(
         # coordinate, so that the fit's own ends -- where a least-squares fit is least constrained and
         # rings -- lie outside the curve, which is cut at the samples (see reparametrize).
         margin = spacing if reparametrize_fit else 0.0
-        beyond = ~inside & (u_chord >= -margin) & (u_chord <= domain + margin)
-        u0[beyond] = u_chord[beyond]
+        if period is not None:  # closed: beyond the last sample is the closing chord, then the start again
+            inside = (u_chord >= 0.0) & (u_chord <= float(data_u[-1]))
+            beyond = ~inside & (u_chord >= -2.0 * spacing) & (u_chord <= domain + 2.0 * spacing)
+            u0[beyond] = np.mod(u_chord[beyond], domain)
+            margin = 0.0
+        else:
+            beyond = ~inside & (u_chord >= -margin) & (u_chord <= domain + margin)
+            u0[beyond] = u_chord[beyond]
         offset = max(0.0, -float(np.nanmin(u0))) if np.isfinite(u0).any() else 0.0
         offset = math.ceil(offset / width) * width  # bins stay aligned with u = 0
         fit_u, fit_x = _bin(u0 + offset, dense_x, width)
         fit_u -= offset
-        fit_u = np.clip(fit_u, -offset, domain + margin)
+        if period is not None:
+            fit_u = np.mod(fit_u, domain)
+            order = np.argsort(fit_u, kind="stable")
+            fit_u, fit_x = fit_u[order], fit_x[order]
+        else:
+            fit_u = np.clip(fit_u, -offset, domain + margin)
         fit_u, fit_x = _fill_gaps(fit_u, fit_x, data_u, data_x, 2.0 * width)
         steps = np.linalg.norm(np.diff(rec_x, axis=0), axis=1)
         steps = steps[steps > 0.0]
@@ -630,7 +689,7 @@ def fit_points(
         lo, hi = float(min(fit_u[0], 0.0)), float(max(fit_u[-1], domain))
         candidates, criterion, scores = _select(fit_u - lo, fit_x, hi - lo, n_basis=n_basis, tolerance=tolerance,
                                                 resolution=resolution, **select)  # fmt: skip
-        window = (-lo, domain - lo)
+        window = (-lo, domain - lo) if period is None else None
         fit_u = fit_u - lo
         data_name = "recording"
     length_before = domain if window is not None else candidates[0][2].length
@@ -665,7 +724,7 @@ def fit_points(
         noise = float(np.sqrt(np.sum(dist**2) / max(n - size, 1)))
     report = FitReport(
         criterion=criterion,
-        basis=kind,
+        basis="bspline" if kind == "periodic" else kind,
         n_basis=int(size),
         degree=int(deg),
         data=data_name,

@@ -22,9 +22,9 @@ name           length    curvature κ [1/m]      use
 ============== ========= ====================== ============================
 arc            0.310 m   10.0 (constant)        center reaching (IV-B)
 monitor_path   3.500 m   0 - 31                 target following (IV-C)
-circle         0.625 m   10.0                   analytic checks, EDS tests
-ellipse        0.965 m   2.5 - 20.0             analytic curvature checks
-figure_eight   1.215 m   0 - 24                 self-crossing (ambiguity)
+circle         0.628 m   10.0                   closed; analytic checks, EDS
+ellipse        0.969 m   2.5 - 20.0             closed; curvature checks
+figure_eight   1.219 m   0 - 24                 closed; self-crossing
 helix          0.945 m   19.8 (constant)        3-D curve with torsion
 corner_path    0.595 m   0 - ~350 at corners    sharp corners, fit smoothing
 ============== ========= ====================== ============================
@@ -88,14 +88,14 @@ def _embed(uv: np.ndarray, center: Any, plane: str) -> np.ndarray:
     return out
 
 
-def _build(name: str, points: np.ndarray, spacing: float) -> Curve:
+def _build(name: str, points: np.ndarray, spacing: float, closed: bool = False) -> Curve:
     """A noise-free shape as a curve, its source ``library:<name>``.
 
     The dense samples are noise-free, so spatial sampling along the polyline
     (``sampling="arclength"``) keeps the shape's own arc length, and the
-    tolerance rule picks the basis.
+    tolerance rule picks the basis; a closed shape is fitted periodic.
     """
-    return Curve.from_points(points, spacing, tolerance=LIBRARY_TOLERANCE, sampling="arclength",
+    return Curve.from_points(points, spacing, tolerance=LIBRARY_TOLERANCE, sampling="arclength", closed=closed,
                              source=f"library:{name}")  # fmt: skip
 
 
@@ -135,13 +135,14 @@ def circle(
 ) -> Curve:
     """Full circle, starting and ending at ``start_angle`` (counter-clockwise).
 
-    The phase is not periodic: s = 0 and s = L meet at the seam. Default
-    r = 0.10 m, L = 0.625 m, κ = 10 1/m; the centre is an EDS.
+    A closed curve (:attr:`Curve.closed`): s is taken mod L, the seam at
+    ``start_angle`` as smooth as the rest. Default r = 0.10 m, L = 0.628 m
+    (2πr), κ = 10 1/m; the centre is an EDS of every point.
     """
     radius = positive_float("radius", radius)
     a0 = finite_float("start_angle", start_angle)
     pts = _dense(lambda t: np.c_[radius * np.cos(t), radius * np.sin(t)], a0, a0 + 2 * np.pi, 2 * np.pi * radius)
-    return _build("circle", _embed(pts, center, plane), spacing)
+    return _build("circle", _embed(pts, center, plane), spacing, closed=True)
 
 
 def ellipse(
@@ -154,13 +155,13 @@ def ellipse(
     """Full ellipse (a cos t, b sin t), t from -π/2, counter-clockwise.
 
     Closed-form curvature κ(t) = ab / (a² sin²t + b² cos²t)^{3/2}: from b/a² =
-    2.5 to a/b² = 20 1/m at the defaults; L = 0.965 m.
+    2.5 to a/b² = 20 1/m at the defaults; L = 0.969 m. Closed, as the circle.
     """
     a = positive_float("a", a)
     b = positive_float("b", b)
     perimeter = np.pi * (3 * (a + b) - np.sqrt((3 * a + b) * (a + 3 * b)))
     pts = _dense(lambda t: np.c_[a * np.cos(t), b * np.sin(t)], -np.pi / 2, 1.5 * np.pi, perimeter)
-    return _build("ellipse", _embed(pts, center, plane), spacing)
+    return _build("ellipse", _embed(pts, center, plane), spacing, closed=True)
 
 
 def figure_eight(
@@ -172,11 +173,11 @@ def figure_eight(
     """Lemniscate of Gerono (size sin t, size sin t cos t), t ∈ [0, 2π].
 
     It crosses itself at ``center``, where the nearest point is ambiguous
-    between two branches. L = 1.215 m at size 0.2 m.
+    between two branches. L = 1.219 m at size 0.2 m. Closed, as the circle.
     """
     size = positive_float("size", size)
     pts = _dense(lambda t: np.c_[size * np.sin(t), size * np.sin(t) * np.cos(t)], 0.0, 2 * np.pi, 6.2 * size)
-    return _build("figure_eight", _embed(pts, center, plane), spacing)
+    return _build("figure_eight", _embed(pts, center, plane), spacing, closed=True)
 
 
 def helix(
