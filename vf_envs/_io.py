@@ -5,11 +5,19 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write", "check_regular_file", "json_safe", "make_shareable", "read_text_lines"]
+__all__ = ["NPZ_ERRORS", "atomic_write", "check_regular_file", "json_safe", "make_shareable", "read_text_lines"]
+
+#: What reading the arrays of a damaged ``.npz`` (a zip archive) with ``np.load(allow_pickle=False)`` raises:
+#: besides OSError, ValueError (pickled content) and BadZipFile, a changed byte gives zlib.error (a compressed
+#: member), NotImplementedError (a compression method or zip version of its own: a RuntimeError) or RuntimeError
+#: (the encryption flag), a cut one EOFError; KeyError: an entry missing.
+NPZ_ERRORS = (OSError, ValueError, EOFError, KeyError, RuntimeError, zipfile.BadZipFile, zlib.error)
 
 
 def make_shareable(path: str | os.PathLike[str]) -> None:

@@ -18,7 +18,7 @@ from baselines.ppo.config import _MAX_WIDTH
 from baselines.ppo.observation import HumanLoop, HumanObservationConfig, obs_dim
 from baselines.ppo.reward import MotorCosts
 from vf_envs import VFError
-from vf_envs._io import atomic_write, check_regular_file
+from vf_envs._io import NPZ_ERRORS, atomic_write, check_regular_file
 from vf_envs.envs.tasks import TASKS
 
 #: The files of a trained operator that loading reads (nothing in them is unpickled).
@@ -120,7 +120,7 @@ def _read_normalization(path: Path, dim: int) -> tuple[np.ndarray, np.ndarray, f
             raise ValueError(f"its arrays declare {declared} bytes")
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in ("obs_mean", "obs_var", "epsilon", "clip_obs", "norm_obs")}
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:  # pickled content, damaged
+    except NPZ_ERRORS as exc:  # pickled content, damaged
         raise VFError(f"{path}: not a normalization file written by vf-train ({type(exc).__name__}: "
                       f"{str(exc)[:80]})") from None  # fmt: skip
     kinds = {"obs_mean": "f", "obs_var": "f", "epsilon": "f", "clip_obs": "f", "norm_obs": "b"}

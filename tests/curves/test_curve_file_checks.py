@@ -72,7 +72,7 @@ def _shifted_start(a):
 @pytest.mark.parametrize("damage, match", [
     (_moved_samples, r"a stored sample lies 59 m from the stored curve"),
     (_reversed_s, "sample_s must be finite and non-decreasing"),
-    (_stretched, "a stored sample lies .* from the stored curve"),  # not a 1.4 PiB allocation
+    (_stretched, r"a length or coordinate of 1e\+12 m, beyond the 1e\+06 m"),  # not a 1.4 PiB allocation
     (_shifted_start, "must start at s = 0"),
 ])
 def test_arrays_that_do_not_make_the_stored_curve_are_refused(saved, tmp_path, damage, match):

@@ -20,14 +20,14 @@ import math
 import os
 import warnings
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from vf_envs._io import atomic_write, check_regular_file, json_safe, read_text_lines
+from vf_envs._io import NPZ_ERRORS, atomic_write, check_regular_file, json_safe, read_text_lines
 from vf_envs._validation import choice, integer, points_array, positive_float, real_array, times_array, vector3
 from vf_envs.curves import _kernels
 from vf_envs.curves.bases import BezierSegments
@@ -85,6 +85,14 @@ MAX_STORED_DEGREE = 40
 MAX_FIT_RESIDUAL = 0.05
 #: [m] how far outside [0, L] a stored sample's s may lie (rounding of the arc-length coordinates).
 SAMPLE_TOLERANCE = 1e-4
+#: [m] the largest coordinate, sample or length of a saved curve (a fixture spans a workspace of about a metre;
+#: 1e300 overflowed the curve's derivatives and gave a loaded curve of NaN curvature).
+MAX_STORED_COORDINATE = 1e6
+#: The largest ||μ'(s)| - 1| of a saved curve: an arc-length parametrisation (eq. 1; a fit's is 1e-3 to 1e-2), so
+#: its tangent and curvature exist everywhere (a file of zeros made a point of NaN curvature).
+MAX_STORED_SPEED_ERROR = 0.5
+#: [m] the shortest segment of a saved curve (a fit's are millimetres; 5e-324 overflowed its derivatives).
+MIN_STORED_SEGMENT = 1e-9
 
 
 def _check_stored_fit(spacing, basis, n_basis, degree, breaks, c0, samples, sample_s) -> None:
@@ -102,10 +110,49 @@ def _check_stored_fit(spacing, basis, n_basis, degree, breaks, c0, samples, samp
     if breaks[0] != 0.0:
         raise ValueError(f"the curve must start at s = 0, not {breaks[0]:.6g}")
     length = float(breaks[-1])
+    largest = max(length, float(np.abs(c0).max(initial=0.0)), float(np.abs(samples).max(initial=0.0)))
+    if not largest <= MAX_STORED_COORDINATE:
+        raise ValueError(f"a length or coordinate of {largest:.3g} m, beyond the {MAX_STORED_COORDINATE:g} m a curve spans")
+    if breaks.shape[0] > 1 and float(np.diff(breaks).min()) < MIN_STORED_SEGMENT:
+        raise ValueError(f"a segment of {float(np.diff(breaks).min()):.3g} m, shorter than {MIN_STORED_SEGMENT:g} m")
     if not (np.isfinite(sample_s).all() and (np.diff(sample_s) >= 0).all()):
         raise ValueError("sample_s must be finite and non-decreasing")
     if sample_s[0] < -SAMPLE_TOLERANCE or sample_s[-1] > length + SAMPLE_TOLERANCE:
         raise ValueError(f"sample_s spans [{sample_s[0]:.6g}, {sample_s[-1]:.6g}] m, outside the curve's [0, {length:.6g}]")
+
+
+def _stored_reals(arrays: dict[str, np.ndarray], key: str) -> np.ndarray:
+    """A saved curve's array ``key`` as float64; ValueError unless it holds real numbers (not text, complex, bool)."""
+    a = np.asarray(arrays[key])
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"{key} holds {a.dtype} values, not real numbers")
+    return a.astype(np.float64)
+
+
+#: The fields of a stored FitReport by type (the scores are converted by FitReport.from_dict).
+_REPORT_TEXT = ("criterion", "basis", "data")
+_REPORT_COUNTS = ("n_basis", "degree", "n_points", "final_n_basis")
+_REPORT_NUMBERS = ("noise", "residual_rms", "residual_max", "length_before", "length", "speed_error")
+
+
+def _check_stored_report(report: FitReport) -> FitReport:
+    """``report`` as saved; ValueError unless it holds text, counts and numbers where a fit writes them.
+
+    A number not measured, NaN, is saved as null (JSON has no NaN) and comes back as NaN.
+    """
+    report = replace(report, **{k: math.nan for k in _REPORT_NUMBERS if getattr(report, k) is None})
+    for name in _REPORT_TEXT:
+        if not isinstance(getattr(report, name), str):
+            raise ValueError(f"fit_report.{name} must be text, got {str(getattr(report, name))[:40]}")
+    for name in _REPORT_COUNTS:
+        v = getattr(report, name)
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_SAMPLES:
+            raise ValueError(f"fit_report.{name} must be an integer in [0, {MAX_SAMPLES}], got {str(v)[:40]}")
+    for name in _REPORT_NUMBERS:  # NaN: not measured (a curve built from samples has no noise estimate)
+        v = getattr(report, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isinf(v):
+            raise ValueError(f"fit_report.{name} must be a finite number or NaN, got {str(v)[:40]}")
+    return report
 
 
 class Curve:
@@ -493,16 +540,16 @@ class Curve:
         try:
             with zipfile.ZipFile(path) as archive:  # what the members declare, before any is inflated
                 declared = sum(info.file_size for info in archive.infolist())
-        except (OSError, zipfile.BadZipFile) as exc:
-            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from exc
+        except NPZ_ERRORS as exc:
+            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from None
         if declared > MAX_CURVE_FILE_BYTES:
             raise VFError(f"{str(path)!r} declares {declared} bytes of arrays, more than a curve can have "
                           f"({MAX_CURVE_FILE_BYTES})")  # fmt: skip
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from exc
+        except NPZ_ERRORS as exc:
+            raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from None
         return cls._from_arrays(arrays, str(path))
 
     @classmethod
@@ -512,8 +559,8 @@ class Curve:
                           "vf_envs.curves.load_demonstration")  # fmt: skip
         try:
             meta = json.loads(str(arrays["meta"][()]))
-        except (ValueError, TypeError) as exc:
-            raise VFError(f"{where!r}: unreadable curve metadata ({exc})") from exc
+        except (ValueError, TypeError, RecursionError) as exc:  # RecursionError: JSON nested without end
+            raise VFError(f"{where!r}: unreadable curve metadata ({type(exc).__name__}: {str(exc)[:80]})") from None
         if not isinstance(meta, dict) or meta.get("format") != _NPZ_FORMAT:
             raise VFError(f"{where!r} is not a saved vf_envs curve")
         if meta.get("version") != _NPZ_VERSION:
@@ -523,31 +570,36 @@ class Curve:
         if missing:
             raise VFError(f"{where!r}: damaged curve file, missing {', '.join(missing)}")
         try:
-            breaks = np.asarray(arrays["breaks"], dtype=np.float64)
-            c0 = np.asarray(arrays["control_points"], dtype=np.float64)
+            breaks, c0 = _stored_reals(arrays, "breaks"), _stored_reals(arrays, "control_points")
             if breaks.ndim != 1 or c0.ndim != 3 or c0.shape[0] != breaks.shape[0] - 1 or c0.shape[2] != 3:
                 raise ValueError(f"breaks {breaks.shape} and control points {c0.shape} do not match")
             if not (np.isfinite(breaks).all() and np.isfinite(c0).all() and (np.diff(breaks) > 0).all()):
                 raise ValueError("non-finite or non-increasing values")
-            samples = points_array(arrays["samples"], "samples")
-            sample_s = np.asarray(arrays["sample_s"], dtype=np.float64)
+            samples = points_array(_stored_reals(arrays, "samples"), "samples")
+            sample_s = _stored_reals(arrays, "sample_s")
             if sample_s.shape != (samples.shape[0],):
                 raise ValueError(f"sample_s has shape {sample_s.shape}, samples {samples.shape}")
             times = arrays.get("sample_times")
-            times = None if times is None else times_array(times, samples.shape[0])
+            times = None if times is None else times_array(_stored_reals(arrays, "sample_times"), samples.shape[0])
             report = FitReport.from_dict(meta["fit_report"])
+            report = _check_stored_report(report)
             spacing, basis, n_basis, degree = meta["spacing"], meta["basis"], meta["n_basis"], meta["degree"]
             _check_stored_fit(spacing, basis, n_basis, degree, breaks, c0, samples, sample_s)
             seg = BezierSegments.from_control_points(breaks, c0)
             curve = cls(seg, samples, sample_s, float(spacing), basis, n_basis, degree, times, fit_report=report,
                         source=str(meta.get("source", "")))  # fmt: skip
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:  # OverflowError: an infinite N in the scores
             raise VFError(f"{where!r}: damaged curve file ({str(exc)[:200]})") from exc
         off = float(np.max(np.linalg.norm(curve.position(sample_s) - samples, axis=1)))
         allowed = 3.0 * min(float(report.residual_max), MAX_FIT_RESIDUAL) + min(curve.spacing, MAX_FIT_RESIDUAL)
         if not off <= allowed:
             raise VFError(f"{where!r}: damaged curve file (a stored sample lies {off:.3g} m from the stored curve at "
                           f"its s, more than the {allowed:.3g} m its fit allows)")  # fmt: skip
+        speed_error = float(np.max(np.abs(np.linalg.norm(curve.d1(np.linspace(0.0, curve.length, 2001)), axis=1) - 1.0)))
+        if not speed_error <= MAX_STORED_SPEED_ERROR:
+            raise VFError(f"{where!r}: damaged curve file (its speed |μ'(s)| is {1.0 + speed_error:.3g} or "
+                          f"{1.0 - speed_error:.3g} somewhere, not the arc-length parametrisation's 1 within "
+                          f"{MAX_STORED_SPEED_ERROR:g})")  # fmt: skip
         return curve
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:

@@ -33,7 +33,6 @@ corner_path    0.595 m   0 - ~350 at corners    sharp corners, fit smoothing
 from __future__ import annotations
 
 import os
-import zipfile
 from collections.abc import Callable
 from functools import cache
 from importlib import resources
@@ -43,6 +42,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
+from vf_envs._io import NPZ_ERRORS
 from vf_envs._validation import choice, finite_float, integer, positive_float, vector3
 from vf_envs.curves.curve import Curve
 from vf_envs.curves.demonstration import load_demonstration
@@ -396,5 +396,5 @@ def _is_saved_curve(path: Path) -> bool:
     try:
         with np.load(path, allow_pickle=False) as data:
             return "meta" in data.files and "control_points" in data.files
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+    except NPZ_ERRORS:
         return False  # load_demonstration reports what is wrong with it
