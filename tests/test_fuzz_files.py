@@ -13,6 +13,7 @@ import copy
 import io
 import json
 import os
+import shutil
 import warnings
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from hypothesis import strategies as st
 
 from tests.test_fuzz import _call, anything, special
 from vf_envs import VFError
+from vf_envs._io import NPZ_ERRORS
 from vf_envs.curves import Curve, library
 
 EXAMPLES = int(os.environ.get("VF_FUZZ_EXAMPLES", "2000"))
@@ -350,3 +352,237 @@ def test_found_by_the_fuzzer_a_curve_without_a_noise_estimate_loads_with_a_repor
     curve.save(tmp_path / "c.npz")
     again = Curve.load(tmp_path / "c.npz")
     assert np.isnan(again.fit_report.noise) and "noise nan mm" in str(again.fit_report)
+
+
+# --------------------------------------------------------------------------- load_operator(path=...)
+torch = pytest.importorskip("torch")
+
+from baselines import load_operator  # noqa: E402
+from baselines.ppo import shipped_policy_dir  # noqa: E402
+
+POLICIES = ("target_following", "center_reaching")
+CONFIG_PATHS = ["task", "agent_dt", "max_force", "policy", "policy.format", "policy.obs_dim", "policy.act_dim", "ppo",
+                "ppo.net_arch", "ppo.log_std_init", "ppo.use_sde", "observation", "observation.delay",
+                "observation.position_noise", "observation.subgoal_period", "observation.efference_copy", "costs",
+                "costs.tracking_weight", "costs.jerk_scale", "costs.failure_penalty", "human_loop",
+                "human_loop.population", "human_loop.population_seed", "human_loop.population_size", "calibration"]  # fmt: skip
+NORMALIZATION_KEYS = ["obs_mean", "obs_var", "obs_count", "epsilon", "clip_obs", "norm_obs", "norm_reward", "gamma"]
+arch_values = st.sampled_from([[64], [64, 64, 64], [8], [4096] * 2, [0], [-1], [64.0, 64], [True], "64", []])
+weight_edit = st.one_of(
+    st.tuples(st.just("nan"), st.integers(0, 20), odd_values),
+    st.tuples(st.just("dtype"), st.integers(0, 20), st.sampled_from(["float64", "float16", "int64", "bool", "bfloat16",
+                                                                     "complex64"])),
+    st.tuples(st.just("shape"), st.integers(0, 20), st.sampled_from(["T", "flat", "head1", "newaxis", "empty"])),
+    st.tuples(st.just("delete"), st.integers(0, 20)),
+    st.tuples(st.just("extra"), st.sampled_from(["extra", "mlp_extractor.policy_net.4.weight"])),
+    st.tuples(st.just("not_a_tensor"), st.integers(0, 20), st.sampled_from([1, "x", None, [1.0, 2.0], {"a": 1}])),
+    st.tuples(st.just("whole"), st.sampled_from([[], 1, "weights", None, (1, 2)])),
+)  # fmt: skip
+policy_edit = st.one_of(
+    st.tuples(st.just("config"), json_mutation(CONFIG_PATHS)),
+    st.tuples(st.just("config"), st.tuples(st.just("set"), st.just("ppo.net_arch"), arch_values)),
+    st.tuples(st.just("config_raw"), st.one_of(raw_json, st.just("latin-1"))),
+    st.tuples(st.just("normalization"), array_mutation(NORMALIZATION_KEYS)),
+    st.tuples(st.just("weights"), weight_edit),
+    st.tuples(st.just("bytes"), st.sampled_from(["config.json", "policy.pt", "normalization.npz"]), byte_damage),
+    st.tuples(st.just("not_a_file"), st.sampled_from(["config.json", "policy.pt", "normalization.npz"]),
+              st.sampled_from(["missing", "directory", "fifo", "symlink_loop"])),
+)  # fmt: skip
+policy_args = {"base": st.sampled_from(POLICIES), "edits": st.lists(policy_edit, max_size=3),
+               "seed": st.one_of(st.just(0), st.integers(-3, 2**64), st.none(), anything)}  # fmt: skip
+
+
+def _edit_weights(path, m):
+    state = torch.load(path, weights_only=True)
+    names = list(state)
+    kind = m[0]
+    if kind == "whole":
+        state = m[1]
+    elif kind == "extra":
+        state[m[1]] = torch.zeros(3)
+    else:
+        name = names[m[1] % len(names)]
+        t = state[name]
+        if kind == "nan":
+            t = t.clone()
+            t.view(-1)[0] = m[2]
+        elif kind == "dtype":
+            t = t.to(getattr(torch, m[2]))
+        elif kind == "shape":
+            t = torch.from_numpy(np.ascontiguousarray(_reshape(t.numpy(), m[2])))
+        elif kind == "not_a_tensor":
+            t = m[2]
+        if kind == "delete":
+            del state[name]
+        else:
+            state[name] = t
+    torch.save(state, path)
+
+
+def _policy_dir(root, base, edits):
+    """A copy of a shipped policy with ``edits``; the mutated config.json (or None if it is not JSON any more)."""
+    d = root / "policy"
+    shutil.copytree(shipped_policy_dir(base), d)
+    for m in edits:
+        if m[0] == "config" and (d / "config.json").is_file():
+            try:
+                meta = json.loads((d / "config.json").read_text())
+            except (ValueError, RecursionError):
+                continue
+            if isinstance(meta, dict):
+                _apply_json_mutation(meta, m[1])
+                (d / "config.json").write_text(json.dumps(meta, default=repr))
+        elif m[0] == "config_raw" and (d / "config.json").is_file():
+            (d / "config.json").write_bytes(b"{\"task\": \"\xe9\"}" if m[1] == "latin-1" else RAW_JSON[m[1]].encode())
+        elif m[0] == "normalization" and (d / "normalization.npz").is_file():
+            try:
+                with np.load(d / "normalization.npz", allow_pickle=False) as data:
+                    arrays = {k: data[k] for k in data.files}
+            except NPZ_ERRORS:
+                continue
+            _apply_array_mutation(arrays, m[1])
+            (d / "normalization.npz").write_bytes(_npz_bytes(arrays, False))
+        elif m[0] == "weights" and (d / "policy.pt").is_file():
+            try:
+                _edit_weights(d / "policy.pt", m[1])
+            except Exception:  # noqa: BLE001 - already damaged beyond torch.load: leave it so
+                continue
+        elif m[0] == "bytes" and (d / m[1]).is_file():
+            (d / m[1]).write_bytes(_damage((d / m[1]).read_bytes(), m[2]))
+        elif m[0] == "not_a_file":
+            target = d / m[1]
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            elif target.exists() or target.is_symlink():
+                target.unlink()
+            if m[2] == "directory":
+                target.mkdir()
+            elif m[2] == "fifo":
+                os.mkfifo(target)
+            elif m[2] == "symlink_loop":
+                target.symlink_to(target)
+    return d
+
+
+def _load_operator(root, base, edits, seed):
+    d = _policy_dir(root, base, edits)
+    op = _call(load_operator, path=d, seed=seed)
+    if isinstance(op, VFError):
+        assert "\n" not in str(op) and len(str(op)) < 1000, str(op)
+        return
+    assert isinstance(seed, int) and seed >= 0 or seed is None
+    obs = np.zeros(op.meta["policy"]["obs_dim"])
+    action, _ = _call(op.predict, obs)
+    assert action.shape == (3,) and np.isfinite(action).all() and np.abs(action).max() <= 1.0
+
+
+@quick(40)
+@given(**policy_args)
+def test_load_operator_from_a_damaged_policy_directory(tmp_path_factory, base, edits, seed):
+    _load_operator(tmp_path_factory.mktemp("op"), base, edits, seed)
+
+
+@pytest.mark.slow
+@DEEP
+@given(**policy_args)
+def test_load_operator_from_a_damaged_policy_directory_in_depth(tmp_path_factory, base, edits, seed):
+    _load_operator(tmp_path_factory.mktemp("op"), base, edits, seed)
+
+
+# ------------------------------------------------------------------------------- vf-atlas --grid
+from baselines.experiments.atlas import AXES, MAX_GRID_BYTES, RENAMED_AXES, load_grid  # noqa: E402
+
+axis_name = st.one_of(st.sampled_from([*AXES, *RENAMED_AXES]), st.sampled_from(["", "bogus", "axes", "Curve", "curve "]))
+axis_value = st.one_of(st.sampled_from(sorted({v for _, values in AXES.values() for v in values})),
+                       st.sampled_from(["", "bogus", "Static", " static"]), anything)  # fmt: skip
+grid = st.dictionaries(axis_name, st.one_of(st.lists(axis_value, max_size=4), axis_value), max_size=5)
+#: Grid texts no serializer writes: YAML aliases (an alias bomb), tags, duplicate keys, documents, odd scalars.
+RAW_GRIDS = {
+    "alias_bomb": "a: &a [x, x]\nb: &b [*a, *a]\nc: &c [*b, *b]\nd: [*c, *c]\n",
+    "alias": "admittance_form: &v [relative]\nsafety: *v\n",
+    "python_tag": "admittance_form: !!python/object/apply:os.system ['true']\n",
+    "binary_tag": "admittance_form: !!binary aGVsbG8=\n",
+    "set_tag": "admittance_form: !!set {relative: null}\n",
+    "duplicate": "admittance_form: [relative]\nadmittance_form: [static]\n",
+    "duplicate_json": '{"admittance_form": ["relative"], "admittance_form": ["static"]}',
+    "two_documents": "admittance_form: [relative]\n---\nsafety: [off]\n",
+    "huge_int": "admittance_form: [" + "9" * 5000 + "]\n",
+    "deep": "[" * 5000 + "]" * 5000,
+    "deep_json": "[" * 100_000 + "]" * 100_000,
+    "tab": "admittance_form:\n\t- relative\n",
+    "bool_key": "true: [relative]\n",
+    "null_key": "~: [relative]\n",
+    "list_key": "? [a, b]\n: [relative]\n",
+    "merge": "base: &b {x: 1}\nadmittance_form:\n  <<: *b\n",
+    "nan": "admittance_form: [.nan]\n",
+    "timestamp": "admittance_form: [2001-12-14t21:59:43.10-05:00]\n",
+    "too_big": "admittance_form: [relative]\n#" + "x" * MAX_GRID_BYTES,
+    "empty": "",
+    "nul": "admittance_form: [relative\x00]\n",
+    "bom": "\ufeff{\"admittance_form\": [\"relative\"]}",
+}  # fmt: skip
+#: Grids of known axes and values (some repeated, some under the former name).
+valid_grid = st.lists(st.sampled_from([*AXES, *RENAMED_AXES]), min_size=1, max_size=4, unique=True).flatmap(
+    lambda names: st.fixed_dictionaries({n: st.lists(st.sampled_from(AXES[RENAMED_AXES.get(n, n)][1]), min_size=1,
+                                                     max_size=3) for n in names}))  # fmt: skip
+grid = st.one_of(valid_grid, grid)
+grid_file = st.one_of(
+    st.tuples(st.just("json"), grid, st.booleans()),
+    st.tuples(st.just("yaml"), grid, st.booleans()),
+    st.tuples(st.just("raw"), st.sampled_from(sorted(RAW_GRIDS))),
+    st.tuples(st.just("bytes"), grid, byte_damage),
+    st.tuples(st.just("not_utf8"), st.binary(max_size=40)),
+)  # fmt: skip
+grid_args = {"content": grid_file, "suffix": st.sampled_from([".json", ".yaml", ".yml", ".YAML", ".txt", ""])}
+
+
+def _grid_text(content):
+    import yaml
+
+    kind = content[0]
+    if kind in ("json", "yaml", "bytes"):
+        data = {"axes": content[1]} if kind != "bytes" and content[2] else content[1]
+        if kind == "yaml":
+            return yaml.safe_dump(json.loads(json.dumps(data, default=repr))).encode()
+        text = json.dumps(data, default=repr).encode()
+        return _damage(text, content[2]) if kind == "bytes" else text
+    if kind == "raw":
+        return RAW_GRIDS[content[1]].encode()
+    return content[1] + b"\xff\xfe"
+
+
+def _load_grid(root, content, suffix):
+    path = root / f"grid{suffix}"
+    path.write_bytes(_grid_text(content))
+    out = _call(load_grid, path)
+    if isinstance(out, VFError):
+        assert "\n" not in str(out) and len(str(out)) < 1000, str(out)
+        return
+    assert isinstance(out, dict) and out
+    for name, values in out.items():
+        assert name in AXES and isinstance(values, tuple) and values and len(set(values)) == len(values)
+        assert all(isinstance(v, str) and v in AXES[name][1] for v in values)
+
+
+@quick(100)
+@given(**grid_args)
+def test_atlas_grid_file(tmp_path_factory, content, suffix):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # a renamed axis
+        _load_grid(tmp_path_factory.mktemp("grid"), content, suffix)
+
+
+@pytest.mark.slow
+@DEEP
+@given(**grid_args)
+def test_atlas_grid_file_in_depth(tmp_path_factory, content, suffix):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        _load_grid(tmp_path_factory.mktemp("grid"), content, suffix)
+
+
+def test_found_by_the_fuzzer_a_yaml_grid_with_a_list_as_key_is_one_vferror(tmp_path):
+    """``? [a, b]`` made a list key, and the duplicate-key check raised TypeError (unhashable type: 'list')."""
+    (tmp_path / "grid.yaml").write_text(RAW_GRIDS["list_key"])
+    with pytest.raises(VFError, match=r"grid.yaml: not valid YAML \(line 1: a key that is a list, not a name\)"):
+        load_grid(tmp_path / "grid.yaml")

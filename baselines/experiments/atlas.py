@@ -143,6 +143,9 @@ def _yaml_loader():
             seen = set()
             for key_node, _ in node.value:
                 key = self.construct_object(key_node, deep=True)
+                if not isinstance(key, (str, int, float, bool, type(None))):  # "? [a, b]": a list is no name
+                    raise yaml.constructor.ConstructorError(None, None, f"a key that is a {type(key).__name__}, not a "
+                                                            "name", key_node.start_mark)  # fmt: skip
                 if key in seen:
                     raise yaml.constructor.ConstructorError(None, None, f"key {_short(key)!r} is given twice",
                                                             key_node.start_mark)  # fmt: skip
