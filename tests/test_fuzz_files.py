@@ -14,15 +14,17 @@ import io
 import json
 import os
 import shutil
+import sys
+import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from tests.test_fuzz import _call, anything, special
+from tests.test_fuzz import LIMIT, _call, anything, special
 from vf_envs import VFError
 from vf_envs._io import NPZ_ERRORS
 from vf_envs.curves import Curve, library
@@ -586,3 +588,119 @@ def test_found_by_the_fuzzer_a_yaml_grid_with_a_list_as_key_is_one_vferror(tmp_p
     (tmp_path / "grid.yaml").write_text(RAW_GRIDS["list_key"])
     with pytest.raises(VFError, match=r"grid.yaml: not valid YAML \(line 1: a key that is a list, not a name\)"):
         load_grid(tmp_path / "grid.yaml")
+
+
+# --------------------------------------------------------------------------------- vf-train --config
+from dataclasses import asdict, is_dataclass  # noqa: E402
+
+from baselines.ppo import cli as train_cli  # noqa: E402
+from baselines.ppo.config import PPO_DEFAULTS, ppo_config  # noqa: E402
+from baselines.ppo.observation import HumanLoop, default_observation  # noqa: E402
+from baselines.ppo.reward import default_costs  # noqa: E402
+
+
+class _Reached(Exception):
+    """Raised instead of training: the configuration was accepted."""
+
+
+TRAIN_TASKS = ("target_following", "center_reaching")
+TRAIN_CONFIG_PATHS = [*PPO_DEFAULTS, "observation", "costs", "human_loop", "bogus",
+                      *(f"observation.{k}" for k in asdict(default_observation("target_following"))),
+                      *(f"costs.{k}" for k in asdict(default_costs("target_following"))),
+                      *(f"human_loop.{k}" for k in asdict(HumanLoop())), "observation.bogus", "costs.bogus"]  # fmt: skip
+train_config = st.one_of(
+    st.tuples(st.just("json"), st.lists(st.one_of(json_mutation(TRAIN_CONFIG_PATHS),
+                                                  st.tuples(st.just("set"), st.just("net_arch"), arch_values)),
+                                        max_size=4), st.booleans()),
+    st.tuples(st.just("raw"), raw_json),
+    st.tuples(st.just("bytes"), byte_damage),
+    st.tuples(st.just("not_utf8"), st.binary(max_size=30)),
+    st.tuples(st.just("not_a_file"), st.sampled_from(["missing", "directory", "fifo"])),
+)  # fmt: skip
+train_args = {"task": st.sampled_from(TRAIN_TASKS), "content": train_config}
+
+
+def _base_config(task, full):
+    """A configuration vf-train accepts: PPO options and the three sections (``full``), or a few options only."""
+    if not full:
+        return {"n_steps": 128, "net_arch": [32, 32]}
+    return {**PPO_DEFAULTS, "observation": asdict(default_observation(task)), "costs": asdict(default_costs(task)),
+            "human_loop": asdict(HumanLoop())}  # fmt: skip
+
+
+def _write_config(path, task, content):
+    kind = content[0]
+    if kind == "json":
+        config = copy.deepcopy(_base_config(task, content[2]))
+        for m in content[1]:
+            _apply_json_mutation(config, m)
+        path.write_text(json.dumps(config, default=repr))
+    elif kind == "raw":
+        path.write_text(RAW_JSON[content[1]])
+    elif kind == "bytes":
+        path.write_bytes(_damage(json.dumps(_base_config(task, True)).encode(), content[1]))
+    elif kind == "not_utf8":
+        path.write_bytes(b'{"n_steps": 128, "x": "' + content[1] + b'\xff"}')
+    elif content[1] == "directory":
+        path.mkdir()
+    elif content[1] == "fifo":
+        os.mkfifo(path)
+
+
+def _train_config(monkeypatch, capsys, root, task, content):
+    received = {}
+
+    def reached(*args, **kwargs):
+        received.update(kwargs)
+        raise _Reached
+
+    monkeypatch.setattr(train_cli, "train", reached)
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # vf-train installs its own
+    path = root / "config.json"
+    _write_config(path, task, content)
+    argv = ["--task", task, "--timesteps", "1000", "--out", str(root / "out"), "--config", str(path), "--no-progress"]
+    start = time.perf_counter()
+    try:
+        code = train_cli.main(argv)
+    except _Reached:
+        event("vf-train: accepted")
+        ppo_config(received["config"])  # what train() gets is a valid configuration
+        for key, cls in (("observation", "HumanObservationConfig"), ("costs", "MotorCosts"), ("loop", "HumanLoop")):
+            assert received[key] is None or (is_dataclass(received[key]) and type(received[key]).__name__ == cls)
+        return
+    except SystemExit as exc:
+        code = exc.code
+    finally:
+        assert time.perf_counter() - start < LIMIT
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    event("vf-train: exit 2")
+    assert code == 2 and len(err) == 1 and err[0].startswith("vf-train: error: "), (code, err)
+
+
+@quick(60)
+@given(**train_args)
+def test_vf_train_config_file(monkeypatch, capsys, tmp_path_factory, task, content):
+    _train_config(monkeypatch, capsys, tmp_path_factory.mktemp("train"), task, content)
+
+
+@pytest.mark.slow
+@DEEP
+@given(**train_args)
+def test_vf_train_config_file_in_depth(monkeypatch, capsys, tmp_path_factory, task, content):
+    _train_config(monkeypatch, capsys, tmp_path_factory.mktemp("train"), task, content)
+
+
+@pytest.mark.parametrize("content, match", [
+    (("not_utf8", b""), r"not a readable JSON file \(UnicodeDecodeError"),
+    (("raw", "deep"), r"not a readable JSON file \(RecursionError"),
+    (("raw", "huge_int"), r"not a readable JSON file \(ValueError: Exceeds the limit"),
+])  # fmt: skip
+def test_found_by_the_fuzzer_an_unreadable_vf_train_config_is_exit_2(monkeypatch, capsys, tmp_path, content, match):
+    """Each was a traceback (UnicodeDecodeError, RecursionError, ValueError) out of vf-train."""
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)
+    _write_config(tmp_path / "config.json", "target_following", content)
+    code = train_cli.main(["--task", "target_following", "--timesteps", "1000", "--out", str(tmp_path / "out"),
+                           "--config", str(tmp_path / "config.json")])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and err.startswith("vf-train: error: --config: ")
+    assert __import__("re").search(match, err), err

@@ -15,12 +15,12 @@ from baselines._common import (
     deliver_ctrl_c_from_callbacks,
 )
 from baselines.ppo.config import DEFAULT_ENVS, DEFAULT_UPDATERS, VEC_ENVS, ppo_config
-from baselines.ppo.files import POLICY_FILES
+from baselines.ppo.files import MAX_CONFIG_BYTES, POLICY_FILES
 from baselines.ppo.observation import HumanLoop, HumanObservationConfig, default_observation
 from baselines.ppo.reward import MotorCosts, default_costs
 from baselines.ppo.train import train
 from vf_envs import VFError
-from vf_envs._io import atomic_write
+from vf_envs._io import atomic_write, check_regular_file
 from vf_envs.envs.tasks import TASKS
 
 # -------------------------------------------------------------------- CLI
@@ -84,10 +84,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.config is not None:
             if not args.config.is_file():
                 raise VFError(f"--config: no file {str(args.config)!r}")
+            check_regular_file(args.config, MAX_CONFIG_BYTES)
             try:
-                config = json.loads(args.config.read_text())
+                config = json.loads(args.config.read_text(encoding="utf-8"))
             except json.JSONDecodeError as exc:
                 raise VFError(f"--config: not JSON ({exc})") from exc
+            except (OSError, ValueError, RecursionError) as exc:  # not UTF-8, a 5000-digit integer, nesting without end
+                raise VFError(f"--config: not a readable JSON file ({type(exc).__name__}: {str(exc)[:80]})") from None
             if not isinstance(config, dict):
                 raise VFError("--config must hold a JSON object")
             for key, (cls, task_default) in _CONFIG_SECTIONS.items():
