@@ -77,6 +77,8 @@ class ScriptedOperator(abc.ABC):
             raise VFError(f"profile must be an OperatorProfile, got {type(profile).__name__}")
         if not agent_dt > 0 or not hand_reach > 0:
             raise VFError(f"agent_dt and hand_reach must be > 0, got {agent_dt} and {hand_reach}")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise VFError(f"seed must be an integer >= 0 or None, got {seed!r}")  # SeedSequence(-1): a ValueError
         self.profile = profile
         self.agent_dt = float(agent_dt)
         self.hand_reach = float(hand_reach)

@@ -329,7 +329,7 @@ def _unknown_zip_version(data):
     (lambda: _curve_file("demonstrated_monitor_path", [("value", "breaks", 1.0, 1e300)], False, [])[1],
      r"1e\+300 m, beyond the 1e\+06"),
     (lambda: _curve_file("arc", [("dtype", "control_points", "int64"), ("dtype", "samples", "int64")], False, [])[1],
-     r"its speed .* not the arc-length parametrisation's"),
+     r"its speed \|μ'\(s\)\| spans \[0, 0\], outside the \[0.1, 10\] of an arc-length parametrisation"),
     (lambda: _curve_file("arc", [("meta", ("set", "fit_report.residual_max", "abc"))], False, [])[1],
      "fit_report.residual_max must be a finite number or NaN, got abc"),
     (lambda: _curve_file("arc", [("meta", ("set", "fit_report.scores", [["bspline", float("inf"), 1.0]]))], False, [])[1],
@@ -704,3 +704,143 @@ def test_found_by_the_fuzzer_an_unreadable_vf_train_config_is_exit_2(monkeypatch
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and err.startswith("vf-train: error: --config: ")
     assert __import__("re").search(match, err), err
+
+
+# ------------------------------------------------------------------------------------------- vf-demo
+from baselines import demonstration as demo_cli  # noqa: E402
+from vf_envs.curves import load_demonstration  # noqa: E402
+
+#: Placeholders of --shape and --out, replaced by paths in the example's own directory.
+SHAPE_FILES = ("<saved-curve>", "<damaged-curve>", "<directory>", "<fifo.csv>", "<csv-recording>", "<missing.npz>")
+OUT_PATHS = ("<out>", "<a-file>", "<nested/out>", "<long-name>")
+#: Values that keep a real demonstration short (a session of at most 20 s of simulation: 2 s on an idle core),
+#: and values each option refuses; a slow, valid session (1 mm/s, a 600 s pause) is left out, not refused.
+demo_flags = st.lists(st.one_of(
+    st.tuples(st.just("--shape"), st.sampled_from(["arc", "arc", "helix", "corner_path", "circle", "demonstrated_arc",
+                                                   "bogus", "", *SHAPE_FILES])),
+    st.tuples(st.just("--out"), st.sampled_from(OUT_PATHS)),
+    st.tuples(st.just("--name"), st.sampled_from(["x", "", ".", "..", "a/b", "x" * 300, "é", "-", "a\\b"])),
+    st.tuples(st.just("--format"), st.sampled_from(["npz", "csv", "json"])),
+    st.tuples(st.just("--user"), st.sampled_from(["0", "1", "-1", "1000000", "x", "1.5"])),
+    st.tuples(st.just("--population-seed"), st.sampled_from(["0", "3", "-1", str(2**64)])),
+    st.tuples(st.just("--hand"), st.sampled_from(["dominant", "non_dominant", "left", "right", "bogus"])),
+    st.tuples(st.just("--seed"), st.sampled_from(["0", "1", "-1", str(2**32), str(2**64)])),
+    st.tuples(st.just("--speed"), st.sampled_from(["0.1", "0.08", "0.3", "1", "0", "-0.1", "nan", "inf", "1e-4", "1.5",
+                                                   "1e300", "x"])),
+    st.tuples(st.just("--pause"), st.sampled_from(["0", "0.5", "-1", "nan", "inf", "601", "1e9"])),
+    st.tuples(st.just("--spacing"), st.sampled_from(["0.005", "0.002", "0.02", "0", "-1", "nan", "inf", "1e-9", "10"])),
+    st.tuples(st.just("--duration"), st.sampled_from(["1", "0", "-1", "nan"])),
+    st.sampled_from([("--interactive",), ("--ship",), ("--bogus",), ("--help",)]),
+), max_size=6).map(lambda pairs: [a for pair in pairs for a in pair])  # fmt: skip
+demo_args = {"argv": demo_flags}
+
+
+@pytest.fixture(scope="module")
+def demo_files(tmp_path_factory):
+    """Files the placeholders name, made once: a saved curve, a damaged one, a recording."""
+    root = tmp_path_factory.mktemp("demo_files")
+    library.arc().save(root / "saved.npz")
+    (root / "damaged.npz").write_bytes(_curve_file("arc", [("dtype", "breaks", "complex128")], False, [])[1])
+    t = np.linspace(0.0, 1.0, 200)
+    (root / "recording.csv").write_text("x,y,z\n" + "\n".join(f"{0.1 * v},{0.05 * v * v},0" for v in t))
+    demo_cli.main(["--out", str(root / "warm"), "--speed", "0.1", "--pause", "0", "--no-progress"])  # compiled, cached
+    return root
+
+
+def _demo_argv(argv, files, root):
+    paths = {"<saved-curve>": files / "saved.npz", "<damaged-curve>": files / "damaged.npz", "<directory>": root / "d.npz",
+             "<fifo.csv>": root / "fifo.csv", "<csv-recording>": files / "recording.csv",
+             "<missing.npz>": root / "missing.npz", "<out>": root / "out", "<a-file>": files / "saved.npz",
+             "<nested/out>": root / "a" / "b", "<long-name>": root / ("d" * 300)}  # fmt: skip
+    (root / "d.npz").mkdir()
+    os.mkfifo(root / "fifo.csv")
+    argv = [str(paths.get(a, a)) for a in argv]
+    return argv if "--out" in argv else [*argv, "--out", str(root / "out")]
+
+
+def _vf_demo(monkeypatch, capsys, files, root, argv):
+    monkeypatch.setattr(demo_cli, "_ship", lambda progress: 0)  # never rewrites the package's curves
+    for name in ("DISPLAY", "WAYLAND_DISPLAY"):  # --interactive: refused, never a window
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.chdir(root)  # the default --out demos/ lands here too
+    argv = [*_demo_argv(argv, files, root), "--no-progress"]
+    capsys.readouterr()
+    start = time.perf_counter()
+    try:
+        code = demo_cli.main(argv)
+    except SystemExit as exc:  # argparse: a usage error, or --help
+        code = exc.code
+    elapsed = time.perf_counter() - start
+    out, err = capsys.readouterr()
+    assert elapsed < LIMIT, f"vf-demo {argv} took {elapsed:.1f} s"
+    assert "Traceback" not in err and code in (0, 2), (code, err)
+    event(f"vf-demo: exit {code}")
+    lines = [line for line in err.splitlines() if line.strip()]
+    if code == 2:
+        assert len(lines) == 1 and lines[0].startswith("vf-demo: "), lines
+    elif "--help" not in argv and "--ship" not in argv:
+        printed = {line.split(": ", 1)[0]: line.rsplit(" -> ", 1)[-1] for line in out.splitlines() if " -> " in line}
+        curve_path, demo_path = Path(printed["curve"]), Path(printed["demonstration"])
+        curve, demonstration = Curve.load(curve_path), load_demonstration(demo_path)
+        assert np.isfinite(curve.length) and curve.length > 0 and len(demonstration) >= 2
+        assert root in curve_path.parents and root in demo_path.parents
+
+
+@quick(15)
+@given(**demo_args)
+def test_vf_demo_argument_parsing(monkeypatch, capsys, tmp_path_factory, demo_files, argv):
+    _vf_demo(monkeypatch, capsys, demo_files, tmp_path_factory.mktemp("demo"), argv)
+
+
+@pytest.mark.slow
+@DEEP
+@given(**demo_args)
+def test_vf_demo_argument_parsing_in_depth(monkeypatch, capsys, tmp_path_factory, demo_files, argv):
+    _vf_demo(monkeypatch, capsys, demo_files, tmp_path_factory.mktemp("demo"), argv)
+
+
+def _read_fifo(fn, path, after=2.0):
+    """fn(path) on a FIFO: (the VFError or result, seconds); a writer ends a blocked read after ``after`` seconds."""
+    import threading
+
+    os.mkfifo(path)
+    unblock = threading.Timer(after, lambda: open(path, "wb").close())  # noqa: SIM115 - opened to be closed
+    unblock.start()
+    start = time.perf_counter()
+    try:
+        out = fn(path)
+    except VFError as exc:
+        out = exc
+    finally:
+        elapsed = time.perf_counter() - start
+        unblock.cancel()
+    return out, elapsed
+
+
+@pytest.mark.parametrize("fn", [load_demonstration, lambda p: Curve.from_csv(p, spacing=0.005)], ids=["demo", "curve"])
+def test_found_by_the_fuzzer_a_fifo_csv_is_refused_not_read(tmp_path, fn):
+    """load_demonstration read a FIFO named .csv until a writer closed it: vf-demo --shape fifo.csv hung."""
+    out, elapsed = _read_fifo(fn, tmp_path / "fifo.csv")
+    assert isinstance(out, VFError) and ("is not a regular file" in str(out) or "no curve file" in str(out))
+    assert elapsed < 1.0
+
+
+@pytest.mark.xfail(reason="reported, not fixed here: vf_envs/curves/demonstration.py (_load_numpy) opens a FIFO named "
+                   ".npz/.npy with np.load before checking it is a regular file, and blocks until a writer closes it")
+@pytest.mark.parametrize("name", ["fifo.npz", "fifo.npy"])
+def test_a_fifo_npz_demonstration_is_refused_not_read(tmp_path, name):
+    out, elapsed = _read_fifo(lambda p: library.resolve_curve(p), tmp_path / name)
+    assert isinstance(out, VFError) and elapsed < 1.0
+
+
+def test_found_by_the_fuzzer_vf_demo_with_a_negative_seed_is_exit_2(tmp_path, capsys):
+    """``vf-demo --seed -1`` was a ValueError traceback (numpy's SeedSequence) out of the scripted operator."""
+    code = demo_cli.main(["--seed", "-1", "--out", str(tmp_path), "--no-progress"])
+    assert code == 2 and capsys.readouterr().err.strip() == "vf-demo: seed must be an integer >= 0 or None, got -1"
+
+
+def test_a_curve_vf_demo_writes_loads_where_its_fit_left_the_speed_far_from_1(tmp_path, capsys):
+    """The fuzzer's first bound on |μ'| (within 0.5 of 1) refused this one: its fit reports ||μ'| - 1| <= 0.64."""
+    assert demo_cli.main(["--population-seed", "3", "--out", str(tmp_path), "--no-progress"]) == 0
+    curve = Curve.load(tmp_path / "arc_curve.npz")
+    assert curve.fit_report.speed_error > 0.5 and curve.length > 0.3

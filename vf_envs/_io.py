@@ -71,10 +71,18 @@ def check_regular_file(path: str | os.PathLike[str], max_bytes: int) -> int:
     return info.st_size
 
 
+#: [bytes] the largest text file read (a 1 kHz recording of an hour as CSV is about 150 MB).
+MAX_TEXT_BYTES = 1 << 30
+
+
 def read_text_lines(path: str | os.PathLike[str]) -> list[str]:
-    """Lines of a UTF-8 text file; undecodable bytes raise a ``VFError`` naming the file and line."""
+    """Lines of a UTF-8 text file; undecodable bytes raise a ``VFError`` naming the file and line.
+
+    Checked first (:func:`check_regular_file`): a FIFO or a device is refused, not read until it ends.
+    """
     from vf_envs.errors import VFError
 
+    check_regular_file(path, MAX_TEXT_BYTES)
     raw = Path(path).read_bytes()
     try:
         text = raw.decode("utf-8-sig")

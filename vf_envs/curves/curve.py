@@ -88,9 +88,10 @@ SAMPLE_TOLERANCE = 1e-4
 #: [m] the largest coordinate, sample or length of a saved curve (a fixture spans a workspace of about a metre;
 #: 1e300 overflowed the curve's derivatives and gave a loaded curve of NaN curvature).
 MAX_STORED_COORDINATE = 1e6
-#: The largest ||μ'(s)| - 1| of a saved curve: an arc-length parametrisation (eq. 1; a fit's is 1e-3 to 1e-2), so
-#: its tangent and curvature exist everywhere (a file of zeros made a point of NaN curvature).
-MAX_STORED_SPEED_ERROR = 0.5
+#: The range of a saved curve's speed |μ'(s)|: about 1, an arc-length parametrisation (eq. 1; a fit's is within
+#: 1e-3 to 1e-2 of it, and 0.36 at the end of a demonstrated arc), never near 0, so its tangent and curvature exist
+#: everywhere (a file of zeros made a point of NaN curvature).
+STORED_SPEED_RANGE = (0.1, 10.0)
 #: [m] the shortest segment of a saved curve (a fit's are millimetres; 5e-324 overflowed its derivatives).
 MIN_STORED_SEGMENT = 1e-9
 
@@ -595,11 +596,11 @@ class Curve:
         if not off <= allowed:
             raise VFError(f"{where!r}: damaged curve file (a stored sample lies {off:.3g} m from the stored curve at "
                           f"its s, more than the {allowed:.3g} m its fit allows)")  # fmt: skip
-        speed_error = float(np.max(np.abs(np.linalg.norm(curve.d1(np.linspace(0.0, curve.length, 2001)), axis=1) - 1.0)))
-        if not speed_error <= MAX_STORED_SPEED_ERROR:
-            raise VFError(f"{where!r}: damaged curve file (its speed |μ'(s)| is {1.0 + speed_error:.3g} or "
-                          f"{1.0 - speed_error:.3g} somewhere, not the arc-length parametrisation's 1 within "
-                          f"{MAX_STORED_SPEED_ERROR:g})")  # fmt: skip
+        speed = np.linalg.norm(curve.d1(np.linspace(0.0, curve.length, 2001)), axis=1)
+        low, high = STORED_SPEED_RANGE
+        if not (speed.min() >= low and speed.max() <= high):
+            raise VFError(f"{where!r}: damaged curve file (its speed |μ'(s)| spans [{speed.min():.3g}, "
+                          f"{speed.max():.3g}], outside the [{low:g}, {high:g}] of an arc-length parametrisation)")  # fmt: skip
         return curve
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:

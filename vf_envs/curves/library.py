@@ -387,7 +387,7 @@ def resolve_curve(spec: Any, spacing: float = 0.005) -> Curve:
     if not path.exists():
         raise VFError(f"unknown curve {str(spec)!r}: neither a curve name ({', '.join(available_curves())}) nor an "
                       "existing file")  # fmt: skip
-    if path.suffix.lower() == ".npz" and _is_saved_curve(path):
+    if path.suffix.lower() == ".npz" and path.is_file() and _is_saved_curve(path):  # a FIFO is not opened here
         return Curve.load(path)
     return Curve.from_demonstration(load_demonstration(path), spacing)
 
