@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
+from vf_envs._io import NPZ_ERRORS
 from vf_envs._validation import choice, finite_float, integer, positive_float, vector3
 from vf_envs.curves.curve import Curve
 from vf_envs.curves.demonstration import load_demonstration
@@ -387,7 +388,7 @@ def resolve_curve(spec: Any, spacing: float = 0.005) -> Curve:
     if not path.exists():
         raise VFError(f"unknown curve {str(spec)!r}: neither a curve name ({', '.join(available_curves())}) nor an "
                       "existing file")  # fmt: skip
-    if path.suffix.lower() == ".npz" and _is_saved_curve(path):
+    if path.suffix.lower() == ".npz" and path.is_file() and _is_saved_curve(path):  # a FIFO is not opened here
         return Curve.load(path)
     return Curve.from_demonstration(load_demonstration(path), spacing)
 
@@ -399,6 +400,6 @@ def _is_saved_curve(path: Path) -> bool:
     try:
         with zipfile.ZipFile(path) as archive:
             names = set(archive.namelist())
-    except (OSError, zipfile.BadZipFile):
+    except NPZ_ERRORS:
         return False  # load_demonstration reports what is wrong with it
     return {"meta.npy", "control_points.npy"} <= names
