@@ -79,8 +79,11 @@ COVERAGE_TOLERANCE = 0.03
 #: path in quintic B-splines with ~2 cm knots (200 functions), which keep its
 #: 3-4 cm turns; docs/design.md §2 has the measurements.
 SHIPPED = (
-    ShippedDemonstration("demonstrated_arc", "arc", fit=(("basis", "bernstein"), ("n_basis", 6))),
-    ShippedDemonstration("demonstrated_monitor_path", "monitor_path", fit=(("basis", "bspline"), ("n_basis", 200))),
+    # strict=False: the shipped files keep their documented |μ'| errors (docs/design.md §2: the path's 5.2 % in its
+    # last millimetres), and they were fitted before the end handling and the acceptance check of §2 existed.
+    ShippedDemonstration("demonstrated_arc", "arc", fit=(("basis", "bernstein"), ("n_basis", 6), ("strict", False))),
+    ShippedDemonstration("demonstrated_monitor_path", "monitor_path",
+                         fit=(("basis", "bspline"), ("n_basis", 200), ("strict", False))),
 )
 
 
@@ -231,8 +234,8 @@ def _parser() -> OneLineParser:
                    "or poses (e.g. pos, O_T_EE, symbol_data.pos)")  # fmt: skip
     p.add_argument("--index", type=int, default=None, help="with --recording: which recording of a .mat struct array "
                    "(0-based)")  # fmt: skip
-    p.add_argument("--no-strict", action="store_true", help="with --recording: keep a fit whose |μ'| or length is out "
-                   "of tolerance, with a warning, instead of refusing it")  # fmt: skip
+    p.add_argument("--no-strict", action="store_true", help="keep a fit whose |μ'| or length is out of tolerance, with "
+                   "a warning, instead of refusing it")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -271,23 +274,29 @@ def plot_fit(demo: Demonstration, curve: Curve, path: Path) -> None:
     plt.close(fig)
 
 
-def _fit_recording(args: argparse.Namespace, stem: str) -> int:
-    """``--recording``: load a robot's own recording, fit it, write the curve and the plot."""
+def _fit(demo: Demonstration, args: argparse.Namespace) -> Curve:
+    """The demonstration's curve under ``--spacing`` and ``--no-strict``; a kept fit's warning on stderr."""
     import warnings
 
-    demo = load_demonstration(args.recording, field=args.field, index=args.index)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", VFWarning)
         try:
             curve = Curve.from_demonstration(demo, args.spacing, strict=not args.no_strict)
         except VFError as exc:  # the library's keyword, as this command spells it
             raise VFError(str(exc).replace("strict=False", "--no-strict")) from None
+    for w in caught:
+        print(f"vf-demo: warning: {w.message}", file=sys.stderr)
+    return curve
+
+
+def _fit_recording(args: argparse.Namespace, stem: str) -> int:
+    """``--recording``: load a robot's own recording, fit it, write the curve and the plot."""
+    demo = load_demonstration(args.recording, field=args.field, index=args.index)
+    curve = _fit(demo, args)
     curve_path = args.out / f"{stem}_curve.npz"
     plot_path = args.out / f"{stem}_fit.png"
     curve.save(curve_path)
     plot_fit(demo, curve, plot_path)
-    for w in caught:
-        print(f"vf-demo: warning: {w.message}", file=sys.stderr)
     print(f"recording: {len(demo)} points from {demo.source}" + (f" ({demo.layout})" if demo.layout else ""))
     print(f"curve: {_summary(curve)} -> {curve_path}")
     print(f"plot of the fit -> {plot_path}")
@@ -321,8 +330,8 @@ def main(argv: list[str] | None = None) -> int:
         stem = args.name or Path(str(args.recording if args.recording is not None else args.shape)).stem
         if stem in ("", ".", "..") or Path(stem).name != stem or "/" in stem or "\\" in stem:
             raise VFError(f"--name must be a file stem inside --out (no directory), got {stem!r}")
-        if args.recording is None and (args.field is not None or args.index is not None or args.no_strict):
-            raise VFError("--field, --index and --no-strict apply to --recording")
+        if args.recording is None and (args.field is not None or args.index is not None):
+            raise VFError("--field and --index apply to --recording")
         if args.recording is not None:
             if args.interactive:
                 raise VFError("--recording fits a file; --interactive records a new demonstration: pass one of them")
@@ -333,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
             demo = record_demonstration(args.shape, user=args.user, population_seed=args.population_seed,
                                         hand=args.hand, seed=args.seed, mean_speed=args.speed, pause=args.pause,
                                         progress=not args.no_progress)  # fmt: skip
-        curve = Curve.from_demonstration(demo, args.spacing)
+        curve = _fit(demo, args)
         demo_path = args.out / f"{stem}_demonstration.{args.format}"
         curve_path = args.out / f"{stem}_curve.npz"
         demo.save(demo_path)

@@ -5,12 +5,20 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write", "check_regular_file", "json_safe", "make_shareable", "npz_declared_bytes", "read_npz",
-           "read_text_lines"]
+__all__ = ["NPZ_ERRORS", "atomic_write", "check_regular_file", "json_safe", "make_shareable", "npz_declared_bytes",
+           "read_npz", "read_text_lines"]
+
+#: What reading the arrays of a damaged ``.npz`` (a zip archive) with ``np.load(allow_pickle=False)`` raises:
+#: besides OSError, ValueError (pickled content) and BadZipFile, a changed byte gives zlib.error (a compressed
+#: member), NotImplementedError (a compression method or zip version of its own: a RuntimeError) or RuntimeError
+#: (the encryption flag), a cut one EOFError; KeyError: an entry missing.
+NPZ_ERRORS = (OSError, ValueError, EOFError, KeyError, RuntimeError, zipfile.BadZipFile, zlib.error)
 
 
 def make_shareable(path: str | os.PathLike[str]) -> None:
@@ -83,8 +91,6 @@ def read_npz(path: str | os.PathLike[str], max_bytes: int, what: str = "file") -
     ``max_bytes`` in all (:func:`npz_declared_bytes`); nothing is unpickled. The message names the file
     and the kind of problem, never its content.
     """
-    import zipfile
-
     import numpy as np
 
     from vf_envs.errors import VFError
@@ -92,21 +98,29 @@ def read_npz(path: str | os.PathLike[str], max_bytes: int, what: str = "file") -
     check_regular_file(path, max_bytes)
     try:
         declared = npz_declared_bytes(path)
-    except (OSError, zipfile.BadZipFile) as exc:
-        raise VFError(f"{str(path)!r} is not a readable .npz {what} ({type(exc).__name__})") from None
+    except NPZ_ERRORS as exc:
+        raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from None
     if declared > max_bytes:
         raise VFError(f"{str(path)!r} declares {declared} bytes of arrays, more than a {what} can have ({max_bytes})")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-        raise VFError(f"{str(path)!r} is not a readable .npz {what} ({type(exc).__name__})") from None
+    except NPZ_ERRORS as exc:
+        raise VFError(f"{str(path)!r} is not a readable .npz file ({type(exc).__name__})") from None
+
+
+#: [bytes] the largest text file read (a 1 kHz recording of an hour as CSV is about 150 MB).
+MAX_TEXT_BYTES = 1 << 30
 
 
 def read_text_lines(path: str | os.PathLike[str]) -> list[str]:
-    """Lines of a UTF-8 text file; undecodable bytes raise a ``VFError`` naming the file and line."""
+    """Lines of a UTF-8 text file; undecodable bytes raise a ``VFError`` naming the file and line.
+
+    Checked first (:func:`check_regular_file`): a FIFO or a device is refused, not read until it ends.
+    """
     from vf_envs.errors import VFError
 
+    check_regular_file(path, MAX_TEXT_BYTES)
     raw = Path(path).read_bytes()
     try:
         text = raw.decode("utf-8-sig")
