@@ -93,7 +93,7 @@ class FixtureController:
         self._loop = self._make_loop()
 
     def _make_loop(self) -> FixtureLoop:
-        seg = self.curve.segments
+        seg = self.curve.kernel_segments  # a closed curve: its phase may step past the seam before it wraps
         ad, bd, mbk = self._matrices
         return FixtureLoop(self.guides, self._relative, self.reference_cutoff is not None, self._alpha, self._rates,
                            seg.breaks, seg.h0, seg.h1, seg.h2, ad, bd, mbk, self.admittance.state, self.mu,

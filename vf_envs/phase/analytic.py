@@ -74,7 +74,7 @@ class AnalyticRateUpdater(PhaseUpdater):
         self._buf = np.empty((3, 3))
 
     def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
-        cfg, st, seg = self.config, self._state, self._curve.segments
+        cfg, st, seg = self.config, self._state, self._curve.kernel_segments
         eval_point(seg.breaks, seg.h0, seg.h1, seg.h2, st.s, self._buf)
         mu, d1, d2 = self._buf
         e = x - mu

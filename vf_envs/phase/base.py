@@ -203,9 +203,9 @@ class PhaseUpdater(abc.ABC):
                 advance = kernels.ADVANCE_KERNELS["python"]
             compiled: tuple = ()
             if advance not in (kernels.ADVANCE_KERNELS["python"], kernels.ADVANCE_KERNELS["none"]):
-                seg = self._curve.segments
+                seg = self._curve.kernel_segments
                 compiled = (advance, self.kernel_parameters(), self.kernel_work(), seg.breaks, seg.h0, seg.h1, seg.h2,
-                            np.zeros(kernels.N_PHASE), float(self.dt), float(self._curve.length))  # fmt: skip
+                            np.zeros(kernels.N_PHASE), float(self.dt), kernels.domain(self._curve))  # fmt: skip
             self._compiled, self._compiled_state = compiled, None
         return self._compiled
 
@@ -222,9 +222,9 @@ class PhaseUpdater(abc.ABC):
         self._require_reset()
         if self._loop is None:
             advance, propagate, params = self.compiled_kernels()
-            seg = self._curve.segments
+            seg = self._curve.kernel_segments
             self._loop = kernels.PhaseLoop(advance, propagate, params, self.kernel_work(), float(self.dt),
-                                           float(self._curve.length), seg.breaks, seg.h0, seg.h1, seg.h2,
+                                           kernels.domain(self._curve), seg.breaks, seg.h0, seg.h1, seg.h2,
                                            np.zeros(kernels.N_PHASE))  # fmt: skip
         self._store(self._loop.phase)
         return self._loop
@@ -322,7 +322,7 @@ class PhaseUpdater(abc.ABC):
     def _clamped(self, s: float, sdot: float, sddot: float) -> PhaseState:
         """(s, ṡ, s̈) with the end rule (:func:`vf_envs.phase.kernels.end_rule`); FloatingPointError if not finite."""
         out = np.empty(3)
-        if not kernels.end_rule(out, float(s), float(sdot), float(sddot), self._curve.length, 0):
+        if not kernels.end_rule(out, float(s), float(sdot), float(sddot), kernels.domain(self._curve), 0):
             raise FloatingPointError(f"updater {self.name!r} produced a non-finite state ({s}, {sdot}, {sddot})")
         return PhaseState(float(out[0]), float(out[1]), float(out[2]))
 
@@ -333,16 +333,16 @@ class PhaseUpdater(abc.ABC):
         phase[kernels.P_S], phase[kernels.P_SD], phase[kernels.P_SDD] = st.s, st.sdot, st.sddot
         phase[kernels.P_JERK] = self.held_jerk
         if not kernels.propagate(kernels.PROPAGATE_KERNELS[kernel], self.kernel_parameters(), phase, float(tau),
-                                 self._curve.length):  # fmt: skip
+                                 kernels.domain(self._curve)):  # fmt: skip
             raise FloatingPointError(f"updater {self.name!r} propagated to a non-finite state from {st}")
         return PhaseState(*(float(v) for v in phase[kernels.P_CUR_S : kernels.P_CUR_S + 3]))
 
     def _advanced(self, kernel: str, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
         """(s, ṡ, s̈) after one update by the compiled ``kernel`` (:func:`vf_envs.phase.kernels.step`), diagnostics set."""
-        st, seg, out = self._state, self._curve.segments, np.empty(4)
+        st, seg, out = self._state, self._curve.kernel_segments, np.empty(4)
         residual = kernels.step(kernels.ADVANCE_KERNELS[kernel], seg.breaks, seg.h0, seg.h1, seg.h2,
                                 self.kernel_parameters(), self.kernel_work(), st.s, st.sdot, st.sddot, x, xdot,
-                                self.dt, self._curve.length, out)  # fmt: skip
+                                self.dt, kernels.domain(self._curve), out)  # fmt: skip
         self._diagnostics = self._kernel_diagnostics(float(residual))
         return float(out[0]), float(out[1]), float(out[2])
 

@@ -549,6 +549,58 @@ def check_end_clamp(subject: _Subject) -> str:
             f"{1e3 * start_left:.0f} ms after turning back (limit {1e3 * limit:.0f} ms)")
 
 
+@_property("wrapping")
+def check_wrapping(subject: _Subject) -> str:
+    """On a closed curve the phase laps it: s wraps at the seam, with no jump in s or ṡ there.
+
+    The checks' circle (r = 10 cm) is closed (:attr:`Curve.closed`): μ(s + L) = μ(s). The EE runs round it at
+    0.1 m/s for 1.25 laps from 6 cm before the seam. Every s must lie in [0, L); the phase, unwrapped, must
+    follow the EE round the seam (within 2 cm of it after the first 0.5 s), and its largest step and largest
+    change of ṡ in the ticks at the seam may be at most twice the largest in the 0.1 s either side of them
+    (plus 1e-9 m and 1e-9 m/s, the rounding). An updater that clamps at the seam stops there and fails.
+    """
+    _guiding_only(subject)
+    circle = _curves()["circle"]
+    length, speed = circle.length, 0.1
+    upd = subject.make()
+    start = length - 0.06
+    with _scenario("the EE lapping the closed circle"):
+        upd.reset(circle, start)
+        n = _ticks(upd, 1.25 * length / speed)
+        s = np.empty(n)
+        sdot = np.empty(n)
+        for k in range(n):
+            along = start + speed * (k + 1) * upd.dt
+            x = circle.position(along)
+            st = upd.update(x, speed * circle.d1(along))
+            s[k], sdot[k] = st.s, st.sdot
+    _require(np.isfinite(s).all() and (s >= 0.0).all() and (s < length).all(),
+             f"s left [0, L) on the closed circle: from {s.min()!r} to {s.max()!r} (L = {length!r})")  # fmt: skip
+    unwrapped = np.unwrap(np.concatenate([[start], s]), period=length)[1:]
+    travelled = start + speed * (np.arange(n) + 1) * upd.dt
+    settled = np.arange(n) * upd.dt >= 0.5
+    lag = float(np.max(np.abs(unwrapped - travelled)[settled]))
+    _require(lag <= 0.02, f"the phase did not follow the EE round the seam: {1e2 * lag:.1f} cm behind or ahead "
+                          f"(limit 2 cm); it ended at s = {s[-1]:.4f} m, the EE at {np.mod(travelled[-1], length):.4f} m")
+    step = np.abs(np.diff(unwrapped))
+    rate = np.abs(np.diff(sdot))
+    crossings = np.flatnonzero(np.abs(np.diff(s)) > 0.5 * length)
+    _require(crossings.size > 0, "the phase never crossed the seam")
+    seam = np.zeros(n - 1, dtype=bool)
+    seam[np.clip(np.concatenate([crossings - 1, crossings, crossings + 1]), 0, n - 2)] = True
+    near = np.zeros(n - 1, dtype=bool)
+    width = _ticks(upd, 0.1)
+    for c in crossings:
+        near[max(c - width, 0) : c + width + 1] = True
+    inner = near & ~seam
+    for what, values, floor in (("step of s", step, 1e-9), ("change of ṡ", rate, 1e-9)):
+        at, elsewhere = float(values[seam].max()), float(values[inner].max())
+        _require(at <= 2.0 * elsewhere + floor, f"the {what} at the seam is {at:.3g}, more than twice the largest "
+                                                f"in the 0.1 s either side ({elsewhere:.3g})")  # fmt: skip
+    return (f"1.25 laps: s in [0, L), {1e3 * lag:.2f} mm from the EE, the largest step at the seam {step[seam].max():.2e} m "
+            f"(either side {step[inner].max():.2e} m)")
+
+
 def _leave_time(upd: PhaseUpdater, x: np.ndarray, left: Callable[[float], bool], limit: float, end: str) -> float:
     """Time [s] from turning back to ``x`` (at rest) until ``left(s)``; fails unless it is under ``limit``.
 

@@ -53,6 +53,9 @@ class ExactUpdater(PhaseUpdater):
     def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
         st, dt = self._state, self.config.dt
         hit = self._curve.closest(x, tie_tolerance=self.config.tie_tolerance)
-        sdot = (hit.s - st.s) / dt
+        step = hit.s - st.s
+        if self._curve.closed:  # the nearer way round: across the seam s steps from L - ε to ε
+            step -= self._curve.length * round(step / self._curve.length)
+        sdot = step / dt
         self._diagnostics = Diagnostics(1, hit.distance, not hit.ambiguous)
-        return hit.s, sdot, (sdot - st.sdot) / dt
+        return st.s + step, sdot, (sdot - st.sdot) / dt

@@ -69,7 +69,7 @@ class PhaseLoop(NamedTuple):
     params: np.ndarray  #: (N_KERNEL_PARAMS,) the kernels' parameters
     work: np.ndarray  #: the updater's work space (:meth:`PhaseUpdater.kernel_work`), kept between updates
     dt: float  #: [s] the updater's period
-    length: float  #: [m] the curve's length L
+    length: float  #: [m] the phase's domain: L for an open curve (clamped), -L for a closed one (wrapped mod L)
     breaks: np.ndarray  #: the curve's Bézier segments
     h0: np.ndarray
     h1: np.ndarray
@@ -89,15 +89,27 @@ def declared(cls: type, method: str, attribute: str) -> str:
     return "python"
 
 
+def domain(curve) -> float:
+    """The phase's domain as the kernels take it (``length``): L for an open curve, -L for a closed one."""
+    return -float(curve.length) if getattr(curve, "closed", False) else float(curve.length)
+
+
 @kernel
 def end_rule(phase, s, sdot, sddot, length, first):  # pragma: no cover - compiled
     """The end-of-curve rule into phase[first:first + 3]; False (phase unchanged) if not finite.
 
-    s is clamped to [0, L]; at an end the outward ṡ and s̈ are set to zero.
+    ``length`` is the phase's domain (:func:`domain`). An open curve (L > 0): s is clamped to [0, L], and at an
+    end the outward ṡ and s̈ are set to zero. A closed one (-L): s is taken mod L into [0, L), ṡ and s̈ kept --
+    the phase laps the curve as the hand does.
     """
     if not (np.isfinite(s) and np.isfinite(sdot) and np.isfinite(sddot)):
         return False
-    if s <= 0.0:
+    if length < 0.0:
+        period = -length
+        s = s - period * np.floor(s / period)
+        if s >= period:  # s a rounding below a multiple of the period
+            s = 0.0
+    elif s <= 0.0:
         s, sdot, sddot = 0.0, max(sdot, 0.0), max(sddot, 0.0)
     elif s >= length:
         s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)
@@ -124,7 +136,7 @@ def gauss_newton_step(breaks, h0, h1, h2, s, x):  # pragma: no cover - compiled
 def step(kernel, breaks, h0, h1, h2, params, work, s, sd, sdd, x, xd, dt, length, out):  # pragma: no cover
     """(s, ṡ, s̈, the jerk held) after one update from (s, ṡ, s̈) into ``out`` (4,), before the end rule; the residual.
 
-    GN (``kernel`` 1): s + Δs of eq. 7 clamped to [0, L], ṡ and s̈ by
+    GN (``kernel`` 1): s + Δs of eq. 7 clamped to [0, L] (not on a closed curve), ṡ and s̈ by
     backward differences; the residual is the tangential error [m] before
     the step. VM (2): ṡ of eq. 20 with K, B from ``params``, s by explicit
     Euler, s̈ by a backward difference; the residual is the tangential
@@ -138,7 +150,7 @@ def step(kernel, breaks, h0, h1, h2, params, work, s, sd, sdd, x, xd, dt, length
         return lqt_step(breaks, h0, h1, h2, params[K_LQT:], work, s, sd, sdd, x, xd, out)
     if kernel == 1:  # Gauss-Newton
         delta, residual = gauss_newton_step(breaks, h0, h1, h2, s, x)
-        s_new = min(max(s + delta, 0.0), length)
+        s_new = s + delta if length < 0.0 else min(max(s + delta, 0.0), length)  # a closed curve: past the seam
         sdot = (s_new - s) / dt
     else:  # virtual mechanism
         ev = np.empty((3, 3))

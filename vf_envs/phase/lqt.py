@@ -287,7 +287,7 @@ class LQTUpdater(PhaseUpdater):
         du_norm, cost = np.inf, 0.0
         for it in range(1, cfg.max_iterations + 1):
             z = (self._Ss @ z0 + self._Su @ u).reshape(T, 3)
-            mu, d1, d2 = evaluate_reference(self._curve.segments, z[:, 0])
+            mu, d1, d2 = evaluate_reference(self._curve.kernel_segments, z[:, 0])
             sd = z[:, 1:2]
             x_window = x + (self._lead_step * np.arange(T))[:, None] * xdot  # x_k = x + k h ẋ
             f = np.concatenate([x_window - mu, xdot - d1 * sd, z[:, 2:3]], axis=1)  # (T, 7)
