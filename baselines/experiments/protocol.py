@@ -33,8 +33,10 @@ from vf_envs.sim.safety import SAFETY_CHOICES
 __all__ = ["CURVE_SETS", "HELD_OUT_SEEDS", "PAPER_TASKS", "PROTOCOLS", "SETTINGS", "Protocol", "RunSpec", "learned_policy",
            "parse_updaters", "task_updaters"]
 
-#: ``--curves`` choices: the tasks' demonstrated default curves, or the exact shapes they demonstrate.
-CURVE_SETS = ("demonstrated", "exact")
+#: ``--curves`` choices: the tasks' demonstrated default curves, the exact shapes they demonstrate, or the
+#: library's closed circle for every task (its centre the EDS of every point; target following laps it at the
+#: target speed of the task's default curve).
+CURVE_SETS = ("demonstrated", "exact", "circle")
 
 #: The modelling choices a sweep can vary, each with its allowed values (the default first).
 SETTINGS: dict[str, tuple[str, ...]] = {

@@ -86,6 +86,14 @@ def _make_operator(spec: RunSpec, env: gym.Env, profile: Any) -> Any:
     raise VFError(f"unknown operator kind {spec.operator!r}; use 'scripted' or 'ppo'")
 
 
+def _laps_for(task: Any, curves: str) -> Any:
+    """A task with laps (target following) round the closed circle at its default curve's target speed."""
+    if curves != "circle" or not hasattr(task, "laps"):
+        return task
+    default = library.make_curve(task.default_curve_name).length
+    return dataclasses.replace(task, laps=default / library.make_curve("circle").length)
+
+
 def task_curve(task: str, curves: str) -> str:
     """The curve name of ``task`` for a curve set: its demonstrated default, or the exact shape demonstrated."""
     name = make_task(task).default_curve_name
@@ -93,6 +101,8 @@ def task_curve(task: str, curves: str) -> str:
         return name
     if curves == "exact":  # the shape that was demonstrated (a task whose default is exact keeps it)
         return library.DEMONSTRATED[name][1] if name in library.DEMONSTRATED else name
+    if curves == "circle":
+        return "circle"
     raise VFError(f"curves must be one of {', '.join(CURVE_SETS)}, got {curves!r}")
 
 
@@ -159,6 +169,7 @@ def execute_run(spec: RunSpec, population_seed: int, n_users: int = 10) -> tuple
     updater_kwargs = lqt_kwargs(spec, task) if spec.updater == "lqt" else {}
     if task_has_goal(spec.task):  # center reaching's choice of goal
         task = dataclasses.replace(task, goal=spec.reaching_goal)
+    task = _laps_for(task, spec.curves)
     env = gym.make(env_id(spec.task), task=task, updater=spec.updater, updater_kwargs=updater_kwargs or None,
                    operator_profile=profile.arm, record=True, sensor_noise=sensor_model(spec.sensor_noise),
                    admittance_form=spec.admittance_form, safety=spec.safety, curve=task_curve(spec.task, spec.curves),

@@ -46,12 +46,8 @@ def test_the_library_is_the_one_listed_here():
 def test_every_library_curve_in_both_envs(name, task):
     curve = library.make_curve(name)
     gap = np.linalg.norm(curve.position(curve.length) - curve.position(0.0))
-    assert (gap < CLOSED_GAP) == (name in CLOSED), gap
+    assert (gap < CLOSED_GAP) == (name in CLOSED) == curve.closed, gap  # the closed shapes are Curve.closed: they wrap
     kwargs = {"curve": name}
-    if name in CLOSED:
-        with pytest.raises(VFError, match=r"is closed .*does not wrap.*closed_curve='open'"):
-            gym.make(IDS[task], curve=name)
-        kwargs["closed_curve"] = "open"
     if task == "center_reaching" and name in NO_CENTRE:
         with pytest.raises(VFError, match="no centre within reach.*goal='osculating'"):
             gym.make(IDS[task], curve=name)

@@ -29,7 +29,7 @@ from vf_envs.phase import (
 )
 from vf_envs.phase.checker import PROPERTIES, UpdaterCheckError, UpdaterReport, check_updater
 
-NOT_GUIDING = {"end_clamp", "convergence"}  # what does not apply to an updater that does not guide ("gc")
+NOT_GUIDING = {"end_clamp", "wrapping", "convergence"}  # what does not apply to an updater that does not guide ("gc")
 
 
 # ----------------------------------------------------------------- broken updaters
@@ -244,7 +244,7 @@ def test_the_module_docstring_example_runs(capsys):
     finally:
         sys.modules.pop(module.__name__, None)
     out = capsys.readouterr().out
-    assert out.startswith("check_updater(LowPassNearest): 12 properties, 12 passed, 0 failed")
+    assert out.startswith("check_updater(LowPassNearest): 13 properties, 13 passed, 0 failed")
 
 
 def test_the_checker_keeps_its_first_name():

@@ -98,7 +98,7 @@ def test_an_update_fits_in_its_period(name):
 
 def test_every_property_has_a_test_here():
     tested = {
-        "construction", "range", "end_clamp", "convergence", "near_eds", "rejected_updates", "determinism",
-        "no_aliasing", "propagate", "diagnostics", "rates", "speed",
-    }  # fmt: skip
+        "construction", "range", "end_clamp", "wrapping", "convergence", "near_eds", "rejected_updates",
+        "determinism", "no_aliasing", "propagate", "diagnostics", "rates", "speed",
+    }  # fmt: skip  # wrapping: tests/phase/test_closed_phase.py
     assert set(testing.PROPERTIES) == tested

@@ -11,8 +11,8 @@ are demonstrations of them (:mod:`vf_envs.curves.data`). Positions are in the ro
 shape lies in the plane spanned by the two axes named in ``plane``. At their
 defaults every shape lies in the arm's reach (the test shapes about
 :data:`WORKSPACE_CENTER`), so each runs in both environments; the closed ones
-(circle, ellipse, figure-eight) need ``closed_curve="open"`` there, since the
-phase does not wrap at their seam, and center reaching on the staircase needs
+(circle, ellipse, figure-eight) are :attr:`~vf_envs.curves.Curve.closed`: their
+phase wraps at the seam (docs/design.md §2.1); center reaching on the staircase needs
 ``goal="osculating"`` (it has no centre). The
 lengths and curvature ranges quoted below are those of the fitted curves at
 the default arguments (checked by the test suite).

@@ -47,6 +47,19 @@ def common_metrics(log: dict[str, np.ndarray]) -> dict[str, float]:
             "force_N": float(np.linalg.norm(log["force"].astype(np.float64), axis=1).mean())}  # fmt: skip
 
 
+def unwrapped_phase(s: np.ndarray, curve: Any) -> np.ndarray:
+    """The phase of a log without the wraps of a closed curve (s continuous across the seam); s itself if open."""
+    return np.unwrap(s, period=curve.length) if getattr(curve, "closed", False) else s
+
+
+def phase_difference(a: np.ndarray, b: np.ndarray, curve: Any) -> np.ndarray:
+    """The phase difference a - b along the curve; on a closed one the shorter way round."""
+    d = np.asarray(a) - np.asarray(b)
+    if getattr(curve, "closed", False):
+        d = d - curve.length * np.round(d / curve.length)
+    return d
+
+
 def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict[str, float]:
     """Target following: DSJ(s), DSJ(ẍ) in four variants each, the holding force and the phase lag.
 
@@ -59,6 +72,9 @@ def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict
     force = log["force"].astype(np.float64)
     s = log["s"].astype(np.float64)
     has_phase = bool(np.isfinite(s).all())
+    s_wrapped, s = s, unwrapped_phase(s, curve) if has_phase else s
+    # DSJ's τ = T⁵/L² with L the path covered: the curve's length, or the laps' on a closed curve
+    travel = max(curve.length, float(np.ptp(s))) if has_phase and getattr(curve, "closed", False) else curve.length
     out: dict[str, float] = {}
     for name, signal, window in (("s", s, None), ("x", x, DSJ_WINDOW)):
         for variant, derivative in (("", 2), ("_jerk", 3)):
@@ -67,16 +83,16 @@ def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict
                 if name == "s" and not has_phase:
                     out[key] = math.nan
                     continue
-                out[key] = dimensionless_squared_jerk(signal, dt, curve.length, form=form, derivative=derivative,
+                out[key] = dimensionless_squared_jerk(signal, dt, travel, form=form, derivative=derivative,
                                                       smoothing_window=window)  # fmt: skip
     # Tangent of the fixture's own phase; for GC (no phase) the nearest point's. At 100 Hz.
     idx = np.arange(0, len(x), 10)
     s_near = curve.nearest_s(x[idx])
-    s_use = s[idx] if has_phase else s_near
+    s_use = s_wrapped[idx] if has_phase else s_near
     hold = holding_force(force[idx], curve.d1(s_use))
     out["holding_force_N"] = float(hold.mean())
     out["holding_force_std_N"] = float(hold.std())
-    out["phase_lag_mm"] = 1000 * float(np.mean(s_near - s[idx])) if has_phase else math.nan
+    out["phase_lag_mm"] = 1000 * float(np.mean(phase_difference(s_near, s_wrapped[idx], curve))) if has_phase else math.nan
     out.update(vibration_metrics(log, curve, dt, idx, s_near))
     return out
 
@@ -102,7 +118,7 @@ def vibration_metrics(log: dict[str, np.ndarray], curve: Any, dt: float, idx: np
             "vibration_bend_ratio": bend / straight if straight > 0 else math.nan}  # fmt: skip
 
 
-def reaching_metrics(log: dict[str, np.ndarray], dt: float, goal: np.ndarray) -> dict[str, float]:
+def reaching_metrics(log: dict[str, np.ndarray], dt: float, goal: np.ndarray, curve: Any = None) -> dict[str, float]:
     """Center reaching: time near the goal, reaches, the phase's spread there, force rates whole and near the EDS.
 
     Time within 5, 10 and 20 mm of the goal; the reaches (:func:`reach_minima`)
@@ -123,6 +139,7 @@ def reaching_metrics(log: dict[str, np.ndarray], dt: float, goal: np.ndarray) ->
     out["reaches"] = len(minima)
     out["reaches_within_1cm"] = int(np.sum(minima < REACHED))
     close = d < REACHED
+    s = unwrapped_phase(s, curve) if has_phase and curve is not None else s  # a closed curve's phase, unwrapped
     out["phase_spread_near_centre_mm"] = 1000 * float(np.std(s[close])) if has_phase and close.sum() > 1 else math.nan
     rates = force_rates(force, dt)
     near = d < NEAR_EDS

@@ -164,7 +164,7 @@ class CenterReachingTask(Task):
     def metrics(self, log: Mapping[str, np.ndarray], curve: Curve, dt: float, goal: np.ndarray) -> dict[str, float]:
         """‖e‖, ‖F‖ and :func:`~vf_envs.envs.task_metrics.reaching_metrics` (time near the goal, reaches, force rates)."""
         log = dict(log)
-        return {**task_metrics.common_metrics(log), **task_metrics.reaching_metrics(log, dt, goal)}
+        return {**task_metrics.common_metrics(log), **task_metrics.reaching_metrics(log, dt, goal, curve)}
 
 
 @dataclass(frozen=True)
@@ -172,13 +172,15 @@ class TargetFollowingTask(Task):
     """Keep the EE on a target moving along the curve at constant speed (IV-C).
 
     The target runs from s = 0 to L in ``duration`` seconds and stops at
-    the end. The default curve is a demonstration of the 3.5 m monitor path
+    the end; on a closed curve (:attr:`Curve.closed`) it runs ``laps`` times
+    round in that time. The default curve is a demonstration of the 3.5 m monitor path
     (``demonstrated_monitor_path``, 3.65 m: the user's path wobbles), so the
     target moves at 7.3 cm/s; on the exact ``monitor_path``, 7 cm/s. The episode starts at
     s = 0. Success: mean tracking error <= ``success_error``.
 
     Attributes:
         success_error: [m].
+        laps: how many times the target goes round a closed curve in ``duration`` (1 on an open curve).
     """
 
     name = "target_following"
@@ -190,16 +192,22 @@ class TargetFollowingTask(Task):
     camera = "face"  # the monitor path from the front
     duration: float = 50.0
     success_error: float = 0.04
+    laps: float = 1.0
 
     def __post_init__(self) -> None:
         positive_float("duration", self.duration)
         positive_float("success_error", self.success_error)
+        if not 0.0 < finite_float("laps", self.laps) <= MAX_LAPS:
+            raise VFError(f"laps must lie in (0, {MAX_LAPS}], got {self.laps}")
 
     def start_phase(self, curve: Curve) -> float:
         return 0.0
 
     def target(self, curve: Curve, t: float) -> np.ndarray:
-        return curve.position(min(max(t, 0.0) / self.duration, 1.0) * curve.length)
+        if self.laps != 1.0 and not curve.closed:
+            raise VFError(f"laps={self.laps:g} needs a closed curve (Curve.closed); this one is open: its target runs "
+                          "once from s = 0 to L")  # fmt: skip
+        return curve.position(min(max(t, 0.0) / self.duration, 1.0) * self.laps * curve.length)
 
     def is_success(self, mean_error: float, min_error: float) -> bool:
         return bool(mean_error <= self.success_error)
@@ -209,6 +217,9 @@ class TargetFollowingTask(Task):
         log = dict(log)
         return {**task_metrics.common_metrics(log), **task_metrics.following_metrics(log, curve, dt)}
 
+
+#: The most laps target following's target may run round a closed curve in one episode.
+MAX_LAPS = 1000.0
 
 #: [m/s] the mean speeds of a demonstration (:class:`TeachingTask`); [s] its longest pause and rest at the end.
 TEACHING_SPEED_RANGE = (1e-3, 1.0)

@@ -168,12 +168,13 @@ class VirtualFixtureEnv(gym.Env):
     ``updater_kwargs`` (options of the updater; the LQT's default to the
     task's ``lqt_options``); ``curve`` (a Curve, a library name -- every
     library curve at its defaults lies in the arm's reach -- or a saved
-    curve or demonstration file); ``closed_curve`` ("refuse", the default,
-    or "open": what to do with a curve whose ends are within
-    :data:`CLOSED_GAP` of each other. The phase s runs over [0, L] and does
-    not wrap, so after one lap the fixture holds the hand at the seam;
-    "open" accepts the curve with that seam, e.g. for one lap of target
-    following; docs/design.md §2.1); ``physics_dt``
+    curve or demonstration file; a closed curve, :attr:`Curve.closed`, e.g.
+    the library's circle, is lapped: s wraps mod L in every updater);
+    ``closed_curve`` ("refuse", the default, or "open": what to do with an
+    *open* curve whose ends are within :data:`CLOSED_GAP` of each other --
+    its phase runs over [0, L] and does not wrap, so after one lap the
+    fixture holds the hand at the seam; "open" accepts it with that seam;
+    docs/design.md §2.1); ``physics_dt``
     (1 ms; 10 µs to 10 ms), ``control_dt`` (= physics_dt), ``updater_dt``
     (the updater's own), ``agent_dt`` (20 ms; at most 1 s) -- each a
     multiple of the previous;
@@ -389,13 +390,16 @@ class VirtualFixtureEnv(gym.Env):
         return library.resolve_curve(curve)
 
     def _check_seam(self, closed_curve: str) -> None:
-        """Refuse a closed curve unless told to treat it as open (``closed_curve``)."""
+        """Refuse an open curve whose ends meet unless told to keep its seam (``closed_curve``); a closed one wraps."""
+        if self.curve.closed:  # Curve.closed: the phase wraps mod L in every updater
+            return
         gap = float(np.linalg.norm(self.curve.position(self.curve.length) - self.curve.position(0.0)))
         if gap < CLOSED_GAP and closed_curve == "refuse":
             named = f" ({self.curve.source})" if self.curve.source else ""
-            raise VFError(f"the curve{named} is closed (its ends are {1e3 * gap:.1f} mm apart): "
-                          "the phase runs over [0, L] and does not wrap, so after one lap the fixture would hold the "
-                          "hand at the seam. Pass closed_curve='open' to use it with that seam, or an open curve")  # fmt: skip
+            raise VFError(f"the curve{named} is an open fit of a closed path (its ends are {1e3 * gap:.1f} mm apart): "
+                          "its phase runs over [0, L] and does not wrap, so after one lap the fixture would hold the "
+                          "hand at the seam. Fit it closed (Curve.from_points(..., closed=True)), or pass "
+                          "closed_curve='open' to keep that seam")  # fmt: skip
 
     def _check_goal(self) -> None:
         """A fixed goal (center reaching) must lie in the workspace and in the arm's reach."""
