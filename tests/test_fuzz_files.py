@@ -730,7 +730,11 @@ demo_flags = st.lists(st.one_of(
     st.tuples(st.just("--pause"), st.sampled_from(["0", "0.5", "-1", "nan", "inf", "601", "1e9"])),
     st.tuples(st.just("--spacing"), st.sampled_from(["0.005", "0.002", "0.02", "0", "-1", "nan", "inf", "1e-9", "10"])),
     st.tuples(st.just("--duration"), st.sampled_from(["1", "0", "-1", "nan"])),
-    st.sampled_from([("--interactive",), ("--ship",), ("--bogus",), ("--help",)]),
+    st.tuples(st.just("--recording"), st.sampled_from(["<csv-recording>", "<saved-curve>", "<fifo.csv>",
+                                                       "<missing.npz>", "<directory>", "/etc/passwd"])),
+    st.tuples(st.just("--field"), st.sampled_from(["pos", "x", "", "O_T_EE"])),
+    st.tuples(st.just("--index"), st.sampled_from(["0", "-1", "x", "99"])),
+    st.sampled_from([("--interactive",), ("--ship",), ("--bogus",), ("--help",), ("--no-strict",)]),
 ), max_size=6).map(lambda pairs: [a for pair in pairs for a in pair])  # fmt: skip
 demo_args = {"argv": demo_flags}
 
@@ -780,10 +784,13 @@ def _vf_demo(monkeypatch, capsys, files, root, argv):
         assert len(lines) == 1 and lines[0].startswith("vf-demo: "), lines
     elif "--help" not in argv and "--ship" not in argv:
         printed = {line.split(": ", 1)[0]: line.rsplit(" -> ", 1)[-1] for line in out.splitlines() if " -> " in line}
-        curve_path, demo_path = Path(printed["curve"]), Path(printed["demonstration"])
-        curve, demonstration = Curve.load(curve_path), load_demonstration(demo_path)
-        assert np.isfinite(curve.length) and curve.length > 0 and len(demonstration) >= 2
-        assert root in curve_path.parents and root in demo_path.parents
+        curve_path = Path(printed["curve"])
+        written = Path(printed["plot of the fit"] if "--recording" in argv else printed["demonstration"])
+        curve = Curve.load(curve_path)
+        assert np.isfinite(curve.length) and curve.length > 0
+        if "--recording" not in argv:
+            assert len(load_demonstration(written)) >= 2
+        assert root in curve_path.parents and root in written.parents and written.is_file()
 
 
 @quick(15)

@@ -196,31 +196,27 @@ def _bspline_size(length: float, interval: float, degree: int) -> int:
     return math.ceil(length / interval - 1e-9) + degree
 
 
+def _spline_size(kind: str, length: float, interval: float, degree: int) -> int:
+    """Basis functions of a spline on knots ``interval`` apart: open (intervals + degree) or periodic (intervals)."""
+    if kind == "periodic":  # a closed curve: n knot intervals round the period, n basis functions
+        return max(degree + 1, math.ceil(length / interval - 1e-9))
+    return _bspline_size(length, interval, degree)
+
+
 def _gcv_candidates(basis: str, length: float, resolution: float, degree: int, n: int) -> list[tuple[str, int]]:
     """The (family, size) pairs GCV compares: no finer than ``resolution``, at most half of the ``n`` points."""
     out: list[tuple[str, int]] = []
     if basis in ("auto", "bernstein"):  # N functions resolve about L/N; as many as a quintic spline at that interval
         largest = min(MAX_BERNSTEIN_BASIS, max(6, _bspline_size(length, resolution, 5)))
         out += [("bernstein", k) for k in range(6, largest + 1) if 2 * k <= n]
-    if basis == "periodic":  # a closed curve: n knot intervals round the period, n basis functions
+    for kind in [k for k in ("periodic", "bspline") if basis == k or (basis == "auto" and k == "bspline")]:
         interval = length / 2.0
         while True:
-            size = max(degree + 1, math.ceil(length / max(interval, resolution) - 1e-9))
+            size = _spline_size(kind, length, max(interval, resolution), degree)
             if 2 * size > n:
                 break
-            if not out or out[-1] != ("periodic", size):
-                out.append(("periodic", size))
-            if interval <= resolution:
-                break
-            interval /= _KNOT_RATIO
-    if basis in ("auto", "bspline"):
-        interval = length / 2.0
-        while True:
-            size = _bspline_size(length, max(interval, resolution), degree)
-            if 2 * size > n:
-                break
-            if not out or out[-1] != ("bspline", size):
-                out.append(("bspline", size))
+            if not out or out[-1] != (kind, size):
+                out.append((kind, size))
             if interval <= resolution:
                 break
             interval /= _KNOT_RATIO
