@@ -36,6 +36,9 @@ from vf_envs.sim.sensors import Measurements, SensorNoise, sensor_noise_config
 
 __all__ = ["RECORD_FIELDS", "VirtualFixtureEnv"]
 
+#: [s] the longest recording ``record_seconds`` may keep (the longest run of a sweep).
+MAX_RECORD_SECONDS = 3600.0
+
 #: Per-physics-tick signals kept with ``record=True`` (see :meth:`VirtualFixtureEnv.recording`).
 RECORD_FIELDS = ("time", "x", "xdot", "x_true", "force", "hand_force", "s", "sdot", "sddot", "mu", "mu_hat",
                  "mu_hat_acc", "target")
@@ -226,7 +229,9 @@ class VirtualFixtureEnv(gym.Env):
     frame shows the hand's force on the handle as a green arrow from the EE,
     1 cm per N, :data:`vf_envs.sim.render.FORCE_ARROW_SCALE`; the frame
     always shows the curve in blue, the goal or target as a red sphere and
-    μ(s) as a yellow one); ``record``; the reward weights; ``workspace_radius``.
+    μ(s) as a yellow one); ``record`` (248 bytes a physics tick) and
+    ``record_seconds`` (keep only the most recent seconds of it; 1 ms to 1 h);
+    the reward weights; ``workspace_radius``.
 
     ## Version History
 
@@ -279,6 +284,7 @@ class VirtualFixtureEnv(gym.Env):
         camera: str | None = None,
         render_force: bool = True,
         record: bool = False,
+        record_seconds: float | None = None,
         tracking_weight: float = 10.0,
         effort_weight: float = 0.1,
         force_rate_weight: float = 0.05,
@@ -330,6 +336,11 @@ class VirtualFixtureEnv(gym.Env):
         self.observe_phase = boolean("observe_phase", observe_phase)
         self.observation_mode = choice("observation", observation, OBSERVATIONS)
         self.record = boolean("record", record)
+        #: [s] the most recent simulated time ``recording()`` keeps (None: the whole episode).
+        self.record_seconds = None if record_seconds is None else bounded_float(
+            "record_seconds", record_seconds, 1e-3, MAX_RECORD_SECONDS, "s: of simulated time, what the episodes last")
+        if self.record_seconds is not None and not self.record:
+            raise VFError("record_seconds caps a recording: pass record=True with it")
         why = "a reward term must stay far inside float32's range"
         self.weights = {
             "tracking": bounded_float("tracking_weight", tracking_weight, 0.0, MAX_REWARD_WEIGHT, why),
@@ -764,6 +775,13 @@ class VirtualFixtureEnv(gym.Env):
         t_end = self.sim.time
         chunk["time"] = t_end - self.physics_dt * np.arange(n, 0, -1)
         self._chunks.append(chunk)
+        if self.record_seconds is not None:  # keep the most recent record_seconds: drop whole chunks, then trim
+            keep = int(round(self.record_seconds / self.physics_dt))
+            total = sum(c["time"].shape[0] for c in self._chunks)
+            while total - self._chunks[0]["time"].shape[0] >= keep:
+                total -= self._chunks.pop(0)["time"].shape[0]
+            if total > keep:
+                self._chunks[0] = {k: v[total - keep :] for k, v in self._chunks[0].items()}
 
     def recording(self) -> dict[str, np.ndarray]:
         """Every physics tick of the episode so far (``record=True``): copies.
