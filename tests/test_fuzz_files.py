@@ -491,6 +491,17 @@ def test_load_operator_from_a_damaged_policy_directory_in_depth(tmp_path_factory
     _load_operator(tmp_path_factory.mktemp("op"), base, edits, seed)
 
 
+def test_found_by_the_fuzzer_a_log_std_that_underflows_is_one_vferror(tmp_path):
+    """A policy whose log_std held -1e12 loaded and failed at the first predict (torch: Normal's scale not > 0)."""
+    d = tmp_path / "direct"
+    shutil.copytree(shipped_policy_dir("target_following"), d)
+    state = torch.load(d / "policy.pt", weights_only=True)
+    state["log_std"] = torch.full_like(state["log_std"], -1e12)
+    torch.save(state, d / "policy.pt")
+    with pytest.raises(VFError, match="log_std must lie in"):
+        load_operator(path=d, seed=0)
+
+
 # ------------------------------------------------------------------------------- vf-atlas --grid
 from baselines.experiments.atlas import AXES, MAX_GRID_BYTES, RENAMED_AXES, load_grid  # noqa: E402
 
@@ -783,7 +794,8 @@ def _vf_demo(monkeypatch, capsys, files, root, argv):
     if code == 2:
         assert len(lines) == 1 and lines[0].startswith("vf-demo: "), lines
     elif "--help" not in argv and "--ship" not in argv:
-        printed = {line.split(": ", 1)[0]: line.rsplit(" -> ", 1)[-1] for line in out.splitlines() if " -> " in line}
+        printed = {line.split(" -> ", 1)[0].split(":", 1)[0]: line.rsplit(" -> ", 1)[-1] for line in out.splitlines()
+                   if " -> " in line}  # fmt: skip
         curve_path = Path(printed["curve"])
         written = Path(printed["plot of the fit"] if "--recording" in argv else printed["demonstration"])
         curve = Curve.load(curve_path)

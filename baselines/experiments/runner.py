@@ -505,13 +505,36 @@ def _worker_main(conn: Any, modules: Sequence[str]) -> None:
         return
 
 
+@contextlib.contextmanager
+def _ctrl_c_ignored() -> Iterator[None]:
+    """SIGINT ignored while a worker is spawned, so that it inherits the disposition (in the main thread only).
+
+    A terminal's Ctrl-C reaches the whole process group; a worker still importing the package would print a
+    KeyboardInterrupt traceback from multiprocessing's bootstrap. Ignored signals survive exec, and Python installs
+    its own SIGINT handler only over the default one, so the worker stays deaf to Ctrl-C: the sweep, which hears
+    it, stops the workers (:meth:`ProcessBackend.__exit__` kills them at once on an error).
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class _Worker:
     """One spawned worker process of a :class:`ProcessBackend`, running one task at a time."""
 
     def __init__(self, ctx: Any, modules: Sequence[str]) -> None:
         self.conn, child = ctx.Pipe()
         self.process = ctx.Process(target=_worker_main, args=(child, modules), name="vf-sweep-worker", daemon=True)
-        self.process.start()
+        with _ctrl_c_ignored():  # the new interpreter starts with Ctrl-C ignored: no traceback from its bootstrap
+            self.process.start()
         child.close()
         self.spec: RunSpec | None = None  # the task's run (None: idle)
         self.limit: float | None = None

@@ -44,6 +44,9 @@ def _save_policy(out: Path, model: Any, venv: Any) -> None:
 
 #: [bytes] the largest policy files read: config.json, normalization.npz (and what its arrays declare), policy.pt.
 MAX_CONFIG_BYTES, MAX_NORMALIZATION_BYTES, MAX_WEIGHTS_BYTES = 1 << 20, 1 << 20, 64 << 20
+#: The policy's log std: exp(-20) ~ 2e-9 underflows nothing, exp(20) ~ 5e8 is far beyond an action in [-1, 1]; out
+#: of it a Normal's scale rounds to 0 or overflows and torch refuses the distribution at the first predict.
+LOG_STD_RANGE = (-20.0, 20.0)
 #: The most parameters a policy may have, counted from config.json before it is built (actor and critic; the
 #: shipped [64, 64] ones have 11 000; 4096 x 8 would have 235 million, 1.5 GB and 104 s to build).
 MAX_POLICY_PARAMETERS = 5_000_000
@@ -163,6 +166,10 @@ def _build_policy(meta: dict[str, Any], weights_path: Path) -> Any:
                                 "point")  # fmt: skip
             if not bool(torch.isfinite(tensor).all()):
                 raise ValueError(f"{str(name)[:60]} holds a NaN or an infinity")
+            if name == "log_std" and not bool(((tensor >= LOG_STD_RANGE[0]) & (tensor <= LOG_STD_RANGE[1])).all()):
+                raise ValueError(f"log_std must lie in [{LOG_STD_RANGE[0]:g}, {LOG_STD_RANGE[1]:g}] (a std from "
+                                 f"{math.exp(LOG_STD_RANGE[0]):.1e} to {math.exp(LOG_STD_RANGE[1]):.1e} of an action "
+                                 "in [-1, 1])")  # fmt: skip
         policy.load_state_dict(state, strict=True)
     except Exception as exc:  # noqa: BLE001 - a file from outside: whatever torch refuses (UnpicklingError, ...)
         first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
