@@ -27,6 +27,8 @@ LQT = Path("vf_envs/phase/_lqt_kernel.py")
 MUTANTS = [
     ("end_rule_winds_up", KERNELS, "s, sdot, sddot = length, min(sdot, 0.0), min(sddot, 0.0)",
      "s, sdot, sddot = length, sdot, sddot"),
+    ("end_rule_clamps_a_closed_curve", KERNELS, "s = s - period * np.floor(s / period)",
+     "s = min(max(s, 0.0), period * (1.0 - 1e-12))"),  # stuck just short of the seam
     ("gauss_newton_half_step", KERNELS, "return grad / speed2, abs(grad)", "return 0.5 * grad / speed2, abs(grad)"),
     ("vm_halves_the_damping_term", KERNELS, "sdot = np.dot(d1, k * (x - mu) + b * xd)",
      "sdot = np.dot(d1, k * (x - mu) + 0.5 * b * xd)"),
@@ -42,7 +44,8 @@ OBJECT_TESTS = ["tests/phase/test_gauss_newton.py", "tests/phase/test_virtual_me
                 "tests/phase/test_lqt.py::test_riccati_and_batch_steps_agree",
                 "tests/phase/test_lqt.py::test_the_commit_is_z1_and_the_shifted_warm_start",
                 "tests/phase/test_conformance.py"]  # fmt: skip
-ENV_TESTS = ["tests/envs/test_rollout_references.py", "tests/envs/test_fixture_physics.py"]
+ENV_TESTS = ["tests/envs/test_rollout_references.py", "tests/envs/test_fixture_physics.py",
+             "tests/envs/test_closed_curve_env.py"]  # the last: a closed curve's phase through the env's loop
 _FILES = {name: {t.split("::")[0] for t in tests} for name, tests in (("object", OBJECT_TESTS), ("env", ENV_TESTS))}
 
 
