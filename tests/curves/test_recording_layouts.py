@@ -180,3 +180,11 @@ def test_a_declared_size_beyond_the_bound_is_refused_unread(tmp_path, monkeypatc
     (tmp_path / "big.npy").write_bytes(header_only)
     monkeypatch.setattr(demonstration, "MAX_DEMONSTRATION_BYTES", 10_000)
     _one_line_error(Path(tmp_path / "big.npy"), "declares 24000 bytes")
+
+
+def test_a_pickled_npy_is_refused_unread(tmp_path):
+    """The dataset also ships symbol_data.npy, a pickled object array: never unpickled, the .mat named instead."""
+    records = np.empty(2, dtype=object)
+    records[0], records[1] = {"pos": X.T}, {"pos": X.T}
+    np.save(tmp_path / "symbol_data.npy", records, allow_pickle=True)
+    _one_line_error(tmp_path / "symbol_data.npy", r"holds Python objects \(a pickle\).*\.mat file")

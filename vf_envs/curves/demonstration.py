@@ -396,6 +396,9 @@ def _read_npy(p: Path) -> np.ndarray:
             shape, _, dtype = read_header(fh)  # the header only
     except (OSError, ValueError, EOFError) as exc:
         raise VFError(f"{str(p)!r} is not a readable .npy file ({type(exc).__name__})") from None
+    if dtype.hasobject:  # e.g. the Panda Co-Manipulation Dataset's symbol_data.npy: a pickled array of structs
+        raise VFError(f"{str(p)!r} holds Python objects (a pickle), which are never loaded: save the positions as "
+                      "numbers, or read the recording's .mat file")  # fmt: skip
     declared = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize if dtype.itemsize else 0
     if declared > MAX_DEMONSTRATION_BYTES:
         raise VFError(f"{str(p)!r} declares {declared} bytes of data, more than the {MAX_DEMONSTRATION_BYTES} allowed")
