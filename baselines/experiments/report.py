@@ -599,7 +599,10 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
     tf = summary[TF]
     settings = summary.get("settings") or {}
     if tf:
-        length = library.make_curve(settings["curves"][TF]).length if settings.get("curves") else None
+        tf_curve = library.make_curve(settings["curves"][TF]) if settings.get("curves") else None
+        length = tf_curve.length if tf_curve is not None else None
+        covered = (f"L = {length:.3f} m" if tf_curve is None or not tf_curve.closed else
+                   f"L the path covered (the laps round the closed {length:.3f} m curve)")  # fmt: skip
         lines += [f"## Target following (Table I analogue), {kind} operators", "",
                   "| updater | runs | ‖e‖ [cm] | paper ‖e‖ | DSJ(s) eq. 21, s in m | paper DSJ(s) | DSJ(ẍ) eq. 21, x in m | "
                   "DSJ(ẍ), x in mm | paper DSJ(ẍ) | DSJ(s) jerk | DSJ(ẍ) jerk | ‖F‖ [N] | holding [N] | "
@@ -613,7 +616,7 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
                          f"{_fmt(e['vibration_bends'])} | {_fmt(e['phase_lag_mm'], '.2f')} |")  # fmt: skip
         lines += ["", "‖e‖ and the holding force pool all samples (mean ± std); the other columns are mean ± std over "
                   "runs. DSJ eq. 21: as printed, τ Σ s̈² and τ Σ ‖ẍ‖² (second derivatives, no Δt) at the 1 kHz log "
-                  f"rate, τ = T⁵/L², T the run length, L = {length:.3f} m; x smoothed first (moving average, w = 20). "
+                  f"rate, τ = T⁵/L², T the run length, {covered}; x smoothed first (moving average, w = 20). "
                   "The paper does not give its units; DSJ(ẍ) with x in mm (10⁶ times the value in m) is the "
                   "hypothesis its magnitudes support, and DSJ(s) with s in m (docs/design.md §7.4 has the "
                   "measurement). "
