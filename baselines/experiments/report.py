@@ -601,8 +601,12 @@ def _sections(summary: dict[str, Any], rows: list[dict[str, Any]], kind: str) ->
     if tf:
         tf_curve = library.make_curve(settings["curves"][TF]) if settings.get("curves") else None
         length = tf_curve.length if tf_curve is not None else None
-        covered = (f"L = {length:.3f} m" if tf_curve is None or not tf_curve.closed else
-                   f"L the path covered (the laps round the closed {length:.3f} m curve)")  # fmt: skip
+        if tf_curve is None:
+            covered = "L the curve's length"
+        elif tf_curve.closed:
+            covered = f"L the path covered (the laps round the closed {length:.3f} m curve)"
+        else:
+            covered = f"L = {length:.3f} m"
         lines += [f"## Target following (Table I analogue), {kind} operators", "",
                   "| updater | runs | ‖e‖ [cm] | paper ‖e‖ | DSJ(s) eq. 21, s in m | paper DSJ(s) | DSJ(ẍ) eq. 21, x in m | "
                   "DSJ(ẍ), x in mm | paper DSJ(ẍ) | DSJ(s) jerk | DSJ(ẍ) jerk | ‖F‖ [N] | holding [N] | "
