@@ -39,7 +39,8 @@ MUTANTS = [
     ("lqt_warm_start_not_shifted", LQT, "u[k] = u[k + 1]", "u[k] = u[k]"),
 ]  # fmt: skip
 
-OBJECT_TESTS = ["tests/phase/test_gauss_newton.py", "tests/phase/test_virtual_mechanism.py",
+OBJECT_TESTS = ["tests/phase/test_closed_phase.py",  # first: the end rule's wrap (a mutant there fails in seconds)
+                "tests/phase/test_gauss_newton.py", "tests/phase/test_virtual_mechanism.py",
                 "tests/phase/test_lqt.py::test_propagate_holds_the_jerk",
                 "tests/phase/test_lqt.py::test_riccati_and_batch_steps_agree",
                 "tests/phase/test_lqt.py::test_the_commit_is_z1_and_the_shifted_warm_start",
