@@ -343,6 +343,12 @@ def _unwrapped_direction(force: np.ndarray, min_force: float = _MIN_FORCE_N) -> 
     return angle
 
 
+def _plane_axes(points: np.ndarray) -> tuple[int, int]:
+    """The two coordinate axes along which ``points`` extend most, in order x, y, z."""
+    a, b = sorted(int(i) for i in np.argsort(np.ptp(points, axis=0))[-2:])
+    return a, b
+
+
 def _phase_lag(log: dict[str, np.ndarray], curve, window: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, s*(x) - s, s_target - s*(x)) [s, mm, mm] over ``window``, every ``_LAG_PERIOD_S``.
 
@@ -354,7 +360,10 @@ def _phase_lag(log: dict[str, np.ndarray], curve, window: np.ndarray) -> tuple[n
     idx = np.flatnonzero(window)[:: max(1, round(_LAG_PERIOD_S / dt))]
     s_ee = curve.nearest_s(log["x"][idx])
     s_target = curve.nearest_s(log["target"][idx].astype(np.float64))
-    return log["time"][idx], 1000 * (s_ee - log["s"][idx]), 1000 * (s_target - s_ee)
+    from vf_envs.envs.task_metrics import phase_difference  # a closed curve's phases differ the shorter way round
+
+    return (log["time"][idx], 1000 * phase_difference(s_ee, log["s"][idx], curve),
+            1000 * phase_difference(s_target, s_ee, curve))
 
 
 def _boxes(ax, data: dict[str, np.ndarray], title: str, ylabel: str, xlabel: str = "updater, one value per run") -> None:
@@ -507,16 +516,17 @@ def _figure6(tf_rows, runs_dir: Path, curve_name: str):
     fig = _new_figure((19, 9.2))
     (ax_p, ax_f, ax_h, ax_e), (ax_sd, ax_sdd, ax_lag, ax_lb) = fig.subplots(2, 4)
     mu = curve.position(np.linspace(0, curve.length, 2000))
-    ax_p.plot(mu[:, 1], mu[:, 2], "k", lw=2, label="μ(s)")
+    a, b = _plane_axes(mu)  # the plane the curve spans (y, z for the monitor path, x, y for the circle)
+    ax_p.plot(mu[:, a], mu[:, b], "k", lw=2, label="μ(s)")
     forces, holds, errors, lags, behind_target = {}, {}, {}, {}, {}
     span = (math.inf, -math.inf)
     for upd in updaters:
         sel = [r for r in tf_rows if r["updater"] == upd]
         first = load_log(runs_dir / f"{sel[0]['run_id']}.npz")
         c = _COLOURS.get(upd, "grey")
-        ax_p.plot(first["x"][:, 1], first["x"][:, 2], color=c, lw=0.8, label=upd.upper())
+        ax_p.plot(first["x"][:, a], first["x"][:, b], color=c, lw=0.8, label=upd.upper())
         if _end_marker(sel[0]) and len(first["x"]):
-            ax_p.plot(*first["x"][-1, 1:], color=c, **_end_marker(sel[0]))
+            ax_p.plot(first["x"][-1, a], first["x"][-1, b], color=c, **_end_marker(sel[0]))
         forces[upd.upper()] = np.array([r["force_N"] for r in sel], dtype=float)
         holds[upd.upper()] = np.array([r["holding_force_N"] for r in sel], dtype=float)
         errors[upd.upper()] = np.array([r["error_cm"] for r in sel], dtype=float)
@@ -536,8 +546,8 @@ def _figure6(tf_rows, runs_dir: Path, curve_name: str):
         ax_sdd.plot(t[window], first["sddot"][window], color=c, label=upd.upper(), **style)
         ax_lag.plot(t_lag, lag, color=c, label=upd.upper(), **{**style, "lw": style["lw"] + 0.4})
     ax_p.set_aspect("equal", adjustable="datalim")
-    ax_p.set_xlabel("y [m]")
-    ax_p.set_ylabel("z [m]")
+    ax_p.set_xlabel(f"{'xyz'[a]} [m]")
+    ax_p.set_ylabel(f"{'xyz'[b]} [m]")
     _title(ax_p, "(a) EE paths against the curve,\nthe first run of each updater")
     _boxes(ax_f, forces, "(b) force ‖F‖, mean per run", "‖F‖ [N]")
     _boxes(ax_h, holds, "(c) holding force ‖F‖ - |F_τ|,\nmean per run", "‖F‖ - |F_τ| [N]")
