@@ -78,8 +78,6 @@ def npz_declared_bytes(source) -> int:
     Nothing is inflated: a small archive that declares gigabytes is refused before it costs them.
     Raises ``OSError`` or ``zipfile.BadZipFile`` for what is not a zip file.
     """
-    import zipfile
-
     with zipfile.ZipFile(source) as archive:
         return sum(info.file_size for info in archive.infolist())
 

@@ -360,10 +360,8 @@ def _phase_lag(log: dict[str, np.ndarray], curve, window: np.ndarray) -> tuple[n
     idx = np.flatnonzero(window)[:: max(1, round(_LAG_PERIOD_S / dt))]
     s_ee = curve.nearest_s(log["x"][idx])
     s_target = curve.nearest_s(log["target"][idx].astype(np.float64))
-    from vf_envs.envs.task_metrics import phase_difference  # a closed curve's phases differ the shorter way round
-
-    return (log["time"][idx], 1000 * phase_difference(s_ee, log["s"][idx], curve),
-            1000 * phase_difference(s_target, s_ee, curve))
+    return (log["time"][idx], 1000 * curve.phase_difference(s_ee, log["s"][idx]),  # round a closed curve's seam
+            1000 * curve.phase_difference(s_target, s_ee))
 
 
 def _boxes(ax, data: dict[str, np.ndarray], title: str, ylabel: str, xlabel: str = "updater, one value per run") -> None:

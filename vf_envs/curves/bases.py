@@ -218,41 +218,41 @@ def fit_periodic(s: np.ndarray, samples: np.ndarray, n_segments: int, degree: in
     folded[:, :degree] += open_basis[:, n_segments:]
     weights, *_ = sl.lstsq(folded, samples)
     coefficients = weights[np.arange(n_segments + degree) % n_segments]
-    per_axis = [si.PPoly.from_spline((knots, coefficients[:, d], degree)) for d in range(3)]
-    x = per_axis[0].x
-    inside = (x[:-1] >= -1e-12 * period) & (x[1:] <= period * (1.0 + 1e-12))  # the intervals of [0, period]
-    breaks = np.concatenate([x[:-1][inside], [x[1:][inside][-1]]])
-    breaks[0], breaks[-1] = 0.0, period
-    coeffs = np.stack([p.c[:, inside] for p in per_axis], axis=-1)
-    bpoly = si.BPoly.from_power_basis(si.PPoly(coeffs, breaks))
-    return BezierSegments.from_control_points(breaks, np.transpose(bpoly.c, (1, 0, 2)))
+    return spline_segments(si.BSpline(knots, coefficients, degree), domain=(0.0, period))
 
 
-def periodic_tiling(seg: BezierSegments, copies_before: int = 1, copies_after: int = 1) -> BezierSegments:
-    """A closed curve's one-period segments repeated: over [-k L, (1 + m) L] for k, m copies before and after.
+def periodic_tiling(seg: BezierSegments) -> BezierSegments:
+    """A closed curve's one-period segments three times over, on [-L, 2L].
 
     The compiled kernels evaluate within a segment table, so a closed curve gives them this one, on which a
     phase just past the seam, or an LQT window that spans it, finds the same μ as s mod L.
     """
     period = seg.length
-    shifts = np.arange(-copies_before, copies_after + 1) * period
+    shifts = np.array([-period, 0.0, period])
     breaks = np.concatenate([seg.breaks[:-1] + d for d in shifts] + [[seg.breaks[-1] + shifts[-1]]])
     c0 = np.concatenate([seg.c0] * shifts.shape[0])
     return BezierSegments.from_control_points(breaks, c0)
 
 
-def spline_segments(spline: si.BSpline) -> BezierSegments:
+def spline_segments(spline: si.BSpline, domain: tuple[float, float] | None = None) -> BezierSegments:
     """A SciPy B-spline with values in ℝ³ (coefficients (n, 3)) as Bézier segments.
 
     Exact conversion: per coordinate to power form on each knot interval,
     then to the Bernstein form of that interval; zero-length intervals
-    (repeated knots) are dropped.
+    (repeated knots) are dropped, and with ``domain`` = (a, b) those outside
+    [a, b] (a periodic spline's knots extend beyond its period).
     """
     degree = spline.k
     per_axis = [si.PPoly.from_spline((spline.t, spline.c[:, d], degree)) for d in range(3)]
     x = per_axis[0].x
     keep = np.diff(x) > 0.0
+    if domain is not None:
+        a, b = domain
+        slack = 1e-12 * (b - a)
+        keep &= (x[:-1] >= a - slack) & (x[1:] <= b + slack)
     breaks = np.concatenate([x[:-1][keep], [x[1:][keep][-1]]])
+    if domain is not None:
+        breaks[0], breaks[-1] = domain
     coeffs = np.stack([p.c[:, keep] for p in per_axis], axis=-1)
     bpoly = si.BPoly.from_power_basis(si.PPoly(coeffs, breaks))
     return BezierSegments.from_control_points(breaks, np.transpose(bpoly.c, (1, 0, 2)))

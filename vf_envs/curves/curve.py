@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from vf_envs._io import atomic_write, check_regular_file, json_safe, read_npz, read_text_lines
-from vf_envs._validation import choice, integer, points_array, positive_float, real_array, times_array, vector3
+from vf_envs._validation import boolean, choice, integer, points_array, positive_float, real_array, times_array, vector3
 from vf_envs.curves import _kernels
 from vf_envs.curves.bases import BezierSegments, periodic_tiling
 from vf_envs.curves.demonstration import MAX_DEMONSTRATION_BYTES, Demonstration, read_csv_table
@@ -292,8 +292,7 @@ class Curve:
         pts = points_array(points)
         spacing = positive_float("spacing", spacing)
         opts = _fit_options(basis, n_basis, degree, tolerance, reparametrize, strict)
-        if not isinstance(closed, (bool, np.bool_)):
-            raise VFError(f"closed must be True or False, got {closed!r}")
+        closed = boolean("closed", closed)
         ss = spatial_sampling(pts, spacing, times, method=sampling)
         recording = (pts, np.arange(pts.shape[0], dtype=np.float64), ss.index, recording_noise(pts))
         samples, chord_s, sample_times, period = ss.points, ss.s, ss.times, None
@@ -304,7 +303,7 @@ class Curve:
             recording = (pts, recording[1], ss.index[:m], recording[3])
         seg, report, _, _ = fit_points(chord_s, samples, spacing=spacing, recording=recording,
                                        arclength_samples=sampling == "arclength", period=period, **opts)  # fmt: skip
-        return cls._assemble(seg, report, samples, chord_s, spacing, sample_times, source, closed=bool(closed))
+        return cls._assemble(seg, report, samples, chord_s, spacing, sample_times, source, closed=closed)
 
     @classmethod
     def from_samples(
@@ -381,6 +380,16 @@ class Curve:
         """The phase taken mod L on a closed curve (into [0, L)); on an open one, s as given."""
         s_arr = self._coords(s)
         return np.mod(s_arr, self.length) if self.closed else s_arr
+
+    def phase_difference(self, a: Any, b: Any) -> np.ndarray:
+        """The phase difference a - b along the curve [m]; on a closed one the shorter way round."""
+        d = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+        return d - self.length * np.round(d / self.length) if self.closed else d
+
+    def unwrap(self, s: Any) -> np.ndarray:
+        """A sequence of phases without a closed curve's wraps (continuous across the seam); s itself if open."""
+        s_arr = np.asarray(s, dtype=np.float64)
+        return np.unwrap(s_arr, period=self.length) if self.closed else s_arr
 
     # ------------------------------------------------------------- evaluation
     def evaluate(self, s: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -485,10 +494,6 @@ class Curve:
         if self.closed:  # one step beyond each end, so that a minimum at the seam is bracketed from both sides
             step = s[1] - s[0]
             s = np.concatenate([[-step], s, [self.length + step]])
-            out = np.empty((s.shape[0], 3, 3))
-            seg = self.kernel_segments
-            _kernels.eval_many(seg.breaks, seg.h0, seg.h1, seg.h2, s, out)
-            return s, np.ascontiguousarray(out[:, 0])
         return s, self.position(s)
 
     def closest(self, x: Any, tie_tolerance: float = TIE_TOLERANCE) -> ClosestPoint:
@@ -517,7 +522,7 @@ class Curve:
         best_s, best_d = float(cand_s[0]), float(cand_d[0])
         ties = [best_s]
         for d, s_c in zip(cand_d[1:k], cand_s[1:k]):
-            if d - best_d <= tie_tolerance and all(self._apart(s_c, t) > 2.0 * step for t in ties):
+            if d - best_d <= tie_tolerance and all(abs(self.phase_difference(s_c, t)) > 2.0 * step for t in ties):
                 ties.append(float(s_c))
         return ClosestPoint(
             s=best_s,
@@ -544,11 +549,6 @@ class Curve:
         _kernels.nearest_many(seg.breaks, seg.h0, seg.h1, seg.h2, s_grid, p_grid, np.ascontiguousarray(pts), TIE_TOLERANCE,
                               self._refine_tolerance, out)  # fmt: skip
         return np.mod(out, self.length) if self.closed else out
-
-    def _apart(self, a: float, b: float) -> float:
-        """|a - b|, round the seam for a closed curve."""
-        d = abs(a - b)
-        return min(d, self.length - d) if self.closed else d
 
     @property
     def _refine_tolerance(self) -> float:
@@ -786,12 +786,8 @@ def _fit_options(basis: Any, n_basis: Any, degree: Any, tolerance: Any, reparame
         n_basis = integer("n_basis", n_basis)
     if tolerance is not None:
         tolerance = positive_float("tolerance", tolerance)
-    if not isinstance(reparametrize, (bool, np.bool_)):
-        raise VFError(f"reparametrize must be True or False, got {reparametrize!r}")
-    if not isinstance(strict, (bool, np.bool_)):
-        raise VFError(f"strict must be True or False, got {strict!r}")
     return {"basis": basis, "n_basis": n_basis, "degree": degree, "tolerance": tolerance,
-            "reparametrize_fit": bool(reparametrize), "strict": bool(strict)}  # fmt: skip
+            "reparametrize_fit": boolean("reparametrize", reparametrize), "strict": boolean("strict", strict)}  # fmt: skip
 
 
 def _package_version() -> str:

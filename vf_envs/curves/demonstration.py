@@ -417,8 +417,9 @@ def _lookup(entries: dict[str, np.ndarray], names: Sequence[str]) -> str | None:
     return next((lower[n.lower()] for n in names if n.lower() in lower), None)
 
 
-def _from_entries(entries: dict[str, np.ndarray], p: Path, field: str | None, where: str = "") -> Demonstration:
-    """Positions (and times) from named arrays: the layouts of :data:`LAYOUTS`."""
+def _from_entries(entries: dict[str, np.ndarray], p: Path, field: str | None, recording: str = "") -> Demonstration:
+    """Positions (and times) from named arrays: the layouts of :data:`LAYOUTS` (``recording``: which one of a file's)."""
+    where = f" [{recording}]" if recording else ""
     listed = ", ".join(sorted(entries)[:20]) or "none"
     if field is not None:
         key = field if field in entries else _lookup(entries, (field,))
@@ -452,9 +453,7 @@ def _from_entries(entries: dict[str, np.ndarray], p: Path, field: str | None, wh
                               f"{', '.join(POSITION_NAMES + POSE_NAMES)} or 1-D x, y[, z], or field= "
                               f"(entries: {listed})")  # fmt: skip
             points, layout = _positions(entries[key], repr(key), p)
-    used = {key} if field is not None or key is not None else set()
-    time_key = next((k for k in (_lookup({k: v for k, v in entries.items() if k not in used}, TIME_NAMES),)
-                     if k is not None), None)  # fmt: skip
+    time_key = _lookup({k: v for k, v in entries.items() if k != key}, TIME_NAMES)
     times = None
     if time_key is not None:
         times = entries[time_key]
@@ -463,8 +462,7 @@ def _from_entries(entries: dict[str, np.ndarray], p: Path, field: str | None, wh
         if times.shape != (points.shape[0],):
             raise VFError(f"{str(p)!r}{where}: the times {time_key!r} have shape {np.shape(times)}, the positions "
                           f"{points.shape[0]} rows")  # fmt: skip
-    where = where.strip(" []")
-    return _finish(points, times, p, "; ".join(x for x in (layout, f"recording {where}" if where else "") if x))
+    return _finish(points, times, p, "; ".join(x for x in (layout, f"recording {recording}" if recording else "") if x))
 
 
 def _positions(arr: Any, what: str, p: Path) -> tuple[np.ndarray, str]:
@@ -522,12 +520,7 @@ def _load_mat(p: Path, field: str | None, index: int | None) -> Demonstration:
     """A ``.mat`` file: its variables (struct fields flattened to dotted paths), then :func:`_from_entries`."""
     if index is not None and (isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0):
         raise VFError(f"{str(p)!r}: index must be an integer >= 0 (which recording), got {str(index)[:40]}")
-    with open(p, "rb") as fh:
-        header = fh.read(128)
-    if header.startswith(b"MATLAB 7.3") or _is_hdf5(p):
-        records = _read_mat_hdf5(p)
-    else:
-        records = _read_mat_scipy(p)
+    records = _read_mat_hdf5(p) if _is_hdf5(p) else _read_mat_scipy(p)  # v7.3 is HDF5 behind a 512-byte header
     if field is not None:
         records = [r for r in records if field in r[1] or _lookup(r[1], (field,)) is not None]
         if not records:
@@ -544,7 +537,7 @@ def _load_mat(p: Path, field: str | None, index: int | None) -> Demonstration:
     if index >= len(records):
         raise VFError(f"{str(p)!r} holds {len(records)} recording(s); index={index} does not exist")
     name, entries = records[int(index)]
-    return _from_entries(entries, p, field, where=f" [{name}]" if name else "")
+    return _from_entries(entries, p, field, recording=name)
 
 
 def _has_positions(entries: dict[str, np.ndarray]) -> bool:

@@ -280,19 +280,10 @@ def _tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores):
 
     def attempt(kind, size):
         seg = _fit(kind, u, y, size, degree, length)
-        worst = float(np.max(np.linalg.norm(_evaluate(seg, np.mod(u, length) if kind == "periodic" else u)[:, 0] - y,
-                                            axis=1)))  # fmt: skip
+        worst = float(np.max(np.linalg.norm(_evaluate(seg, u)[:, 0] - y, axis=1)))
         scores.append((kind, size, worst))
         return seg, worst
 
-    if basis == "periodic":
-        interval = DEFAULT_SEGMENT_LENGTH
-        while True:
-            size = min(n, max(degree + 1, math.ceil(length / interval - 1e-9)))
-            seg, worst = attempt("periodic", size)
-            if worst <= tolerance or interval / 2 < 2 * spacing or size == n:
-                return "periodic", size, seg
-            interval /= 2
     if basis in ("auto", "bernstein"):
         last = None
         for size in AUTO_BERNSTEIN_SIZES:
@@ -306,14 +297,15 @@ def _tolerance_rule(u, y, length, basis, spacing, degree, tolerance, scores):
             if last is None:
                 raise VFError(f"too few points ({n}) for a Bernstein basis of >= 6 functions")
             return last
-    # B-spline: halve the knot interval until the fit meets the tolerance,
+    # B-spline (periodic for a closed curve): halve the knot interval until the fit meets the tolerance,
     # never below two SS spacings.
+    kind = "periodic" if basis == "periodic" else "bspline"
     interval = DEFAULT_SEGMENT_LENGTH
     while True:
-        size = min(n, _bspline_size(length, interval, degree))
-        seg, worst = attempt("bspline", size)
+        size = min(n, _spline_size(kind, length, interval, degree))
+        seg, worst = attempt(kind, size)
         if worst <= tolerance or interval / 2 < 2 * spacing or size == n:
-            return "bspline", size, seg
+            return kind, size, seg
         interval /= 2
 
 
@@ -345,7 +337,6 @@ def reparametrize(seg: BezierSegments, kind: str, size: int, degree: int,
 
     def s_of_u(u):
         return s_of_u_full(u) - start
-
 
     def resample(n_functions: int) -> tuple[np.ndarray, np.ndarray]:  # >= 4 noise-free points per function
         s = np.linspace(0.0, length, max(400, math.ceil(length / _REPARAM_STEP), 4 * n_functions) + 1)
@@ -395,10 +386,16 @@ def _speed_error(seg: BezierSegments) -> float:
     return _worst_speed(seg)[0]
 
 
-def _worst_speed(seg: BezierSegments) -> tuple[float, float, float]:
-    """(max ||μ'| - 1|, the s where it is, |μ'| there) on a grid of 8 points per 0.5 mm."""
+def _check_grid(seg: BezierSegments) -> tuple[np.ndarray, np.ndarray]:
+    """(s, (μ, μ', μ'') there) on the grid the arc-length checks use: 8 points per 0.5 mm."""
     grid = np.linspace(0.0, seg.length, max(2001, math.ceil(4 * seg.length / _REPARAM_STEP)))
-    speed = np.linalg.norm(_evaluate(seg, grid)[:, 1], axis=1)
+    return grid, _evaluate(seg, grid)
+
+
+def _worst_speed(seg: BezierSegments, checked: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[float, float, float]:
+    """(max ||μ'| - 1|, the s where it is, |μ'| there) on :func:`_check_grid` (or its given result)."""
+    grid, ev = _check_grid(seg) if checked is None else checked
+    speed = np.linalg.norm(ev[:, 1], axis=1)
     k = int(np.argmax(np.abs(speed - 1.0)))
     return float(abs(speed[k] - 1.0)), float(grid[k]), float(speed[k])
 
@@ -516,7 +513,6 @@ def _guide_curve(u: np.ndarray, samples: np.ndarray, noise_axes: np.ndarray) -> 
     return spline_segments(spline)
 
 
-
 # ------------------------------------------------------------- acceptance
 #: Largest ||μ'(s)| - 1| a curve may keep: every updater, the EDS geometry and DSJ(s) take |μ'| = 1.
 SPEED_LIMIT = 5e-3
@@ -561,14 +557,14 @@ def _arc_length_problem(seg, domain, spacing, noise, fit_x, reparametrize_fit, a
                 "between the data)", "use fewer basis functions (n_basis) or a smaller spacing")  # fmt: skip
     if not reparametrize_fit:
         return None
-    error, where, speed = _worst_speed(seg)
+    checked = _check_grid(seg)
+    error, where, speed = _worst_speed(seg, checked)
     if error > SPEED_LIMIT:
         return (error / SPEED_LIMIT, f"has |μ'| = {speed:.4g} at s = {where:.4g} m of {seg.length:.4g} m "
                 f"(allowed: within {SPEED_LIMIT:g} of 1)", "the recording has a feature there finer than the fit "
                 "resolves: try a larger spacing, basis='bspline', or trim the recording")  # fmt: skip
     axes = max(int(np.count_nonzero(np.ptp(fit_x, axis=0) > 0.0)), 1)
-    grid = np.linspace(0.0, seg.length, max(2001, math.ceil(4 * seg.length / _REPARAM_STEP)))
-    mean_sq_curvature = float(np.mean(np.sum(_evaluate(seg, grid)[:, 2] ** 2, axis=1)))  # |μ'| = 1 here
+    mean_sq_curvature = float(np.mean(np.sum(checked[1][:, 2] ** 2, axis=1)))  # |μ'| = 1 here
     tol = length_tolerance(spacing, noise or 0.0, axes, step, mean_sq_curvature)
     # Like with like: chord-sampled data against the fit's own Δ-chords, arc-length samples against L.
     excess = (seg.length if arclength else _chord_length(seg, spacing)) / domain - 1.0
@@ -589,6 +585,7 @@ def _chord_length(seg: BezierSegments, spacing: float) -> float:
     dense = _evaluate(seg, np.linspace(0.0, seg.length, max(200, math.ceil(50.0 * seg.length / spacing)) + 1))[:, 0]
     ss = spatial_sampling(dense, spacing)
     return float(ss.s[-1] + np.linalg.norm(dense[-1] - ss.points[-1]))
+
 
 # ------------------------------------------------------------------ driver
 def fit_points(

@@ -47,19 +47,6 @@ def common_metrics(log: dict[str, np.ndarray]) -> dict[str, float]:
             "force_N": float(np.linalg.norm(log["force"].astype(np.float64), axis=1).mean())}  # fmt: skip
 
 
-def unwrapped_phase(s: np.ndarray, curve: Any) -> np.ndarray:
-    """The phase of a log without the wraps of a closed curve (s continuous across the seam); s itself if open."""
-    return np.unwrap(s, period=curve.length) if getattr(curve, "closed", False) else s
-
-
-def phase_difference(a: np.ndarray, b: np.ndarray, curve: Any) -> np.ndarray:
-    """The phase difference a - b along the curve; on a closed one the shorter way round."""
-    d = np.asarray(a) - np.asarray(b)
-    if getattr(curve, "closed", False):
-        d = d - curve.length * np.round(d / curve.length)
-    return d
-
-
 def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict[str, float]:
     """Target following: DSJ(s), DSJ(ẍ) in four variants each, the holding force and the phase lag.
 
@@ -72,9 +59,9 @@ def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict
     force = log["force"].astype(np.float64)
     s = log["s"].astype(np.float64)
     has_phase = bool(np.isfinite(s).all())
-    s_wrapped, s = s, unwrapped_phase(s, curve) if has_phase else s
+    s_wrapped, s = s, curve.unwrap(s) if has_phase else s
     # DSJ's τ = T⁵/L² with L the path covered: the curve's length, or the laps' on a closed curve
-    travel = max(curve.length, float(np.ptp(s))) if has_phase and getattr(curve, "closed", False) else curve.length
+    travel = max(curve.length, float(np.ptp(s))) if has_phase and curve.closed else curve.length
     out: dict[str, float] = {}
     for name, signal, window in (("s", s, None), ("x", x, DSJ_WINDOW)):
         for variant, derivative in (("", 2), ("_jerk", 3)):
@@ -92,7 +79,7 @@ def following_metrics(log: dict[str, np.ndarray], curve: Any, dt: float) -> dict
     hold = holding_force(force[idx], curve.d1(s_use))
     out["holding_force_N"] = float(hold.mean())
     out["holding_force_std_N"] = float(hold.std())
-    out["phase_lag_mm"] = 1000 * float(np.mean(phase_difference(s_near, s_wrapped[idx], curve))) if has_phase else math.nan
+    out["phase_lag_mm"] = 1000 * float(np.mean(curve.phase_difference(s_near, s_wrapped[idx]))) if has_phase else math.nan
     out.update(vibration_metrics(log, curve, dt, idx, s_near))
     return out
 
@@ -139,7 +126,7 @@ def reaching_metrics(log: dict[str, np.ndarray], dt: float, goal: np.ndarray, cu
     out["reaches"] = len(minima)
     out["reaches_within_1cm"] = int(np.sum(minima < REACHED))
     close = d < REACHED
-    s = unwrapped_phase(s, curve) if has_phase and curve is not None else s  # a closed curve's phase, unwrapped
+    s = curve.unwrap(s) if has_phase and curve is not None else s  # a closed curve's phase, unwrapped
     out["phase_spread_near_centre_mm"] = 1000 * float(np.std(s[close])) if has_phase and close.sum() > 1 else math.nan
     rates = force_rates(force, dt)
     near = d < NEAR_EDS

@@ -46,9 +46,7 @@ checked before it is registered or used in an env::
             gain = dt / (self.config.time_constant + dt)
             self._x_filtered = self._x_filtered + gain * (x - self._x_filtered)
             hit = self.curve.closest(self._x_filtered)
-            step = hit.s - st.s
-            if self.curve.closed:                 # round the seam of a closed curve the shorter way
-                step -= self.curve.length * round(step / self.curve.length)
+            step = float(self.curve.phase_difference(hit.s, st.s))   # a closed curve's seam: the shorter way
             sdot = step / dt
             self._diagnostics = Diagnostics(iterations=1, residual=hit.distance, converged=not hit.ambiguous)
             return st.s + step, sdot, (sdot - st.sdot) / dt   # the base class applies the end rule (or wraps s)

@@ -53,9 +53,7 @@ class ExactUpdater(PhaseUpdater):
     def advance(self, x: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float]:
         st, dt = self._state, self.config.dt
         hit = self._curve.closest(x, tie_tolerance=self.config.tie_tolerance)
-        step = hit.s - st.s
-        if self._curve.closed:  # the nearer way round: across the seam s steps from L - ε to ε
-            step -= self._curve.length * round(step / self._curve.length)
+        step = float(self._curve.phase_difference(hit.s, st.s))  # across a closed curve's seam: from L - ε to ε
         sdot = step / dt
         self._diagnostics = Diagnostics(1, hit.distance, not hit.ambiguous)
         return st.s + step, sdot, (sdot - st.sdot) / dt
